@@ -1,0 +1,93 @@
+//! The subcommands.
+
+use std::path::PathBuf;
+
+use anyhow::{Context, Result};
+use clap::{Args, Parser, Subcommand};
+use shadelab::{RenderOptions, Renderer, Shading};
+
+use super::args::{check_output, SceneArgs};
+
+/// shadelab: compare flat, Gouraud, Phong and exact shading against a ray-cast reference.
+#[derive(Debug, Parser)]
+#[command(name = "shadelab", version, about, propagate_version = true)]
+pub struct Cli {
+    /// What to do.
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+/// The subcommands.
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Render the scene with one shading mode to a PNG.
+    #[command(after_help = "Examples:\n  shadelab render --shading phong -o phong.png\n  shadelab render --mesh sphere:64x32 --model-scale 1.5,1,0.5 --shading exact -o ellipsoid.png\n  shadelab render --mesh bunny.obj --eye 0,0.1,0.25 --target -0.02,0.1,0 --fov 40 --shading gouraud -o bunny.png")]
+    Render(RenderArgs),
+    /// Write the mesh (after --model-scale and --vertex-normals) as OBJ with normals.
+    #[command(after_help = "Examples:\n  shadelab mesh --mesh sphere:16x8 -o sphere.obj\n  shadelab mesh --mesh torus:48x24 --model-scale 1,2,1 --vertex-normals angle -o torus.obj")]
+    Mesh(MeshArgs),
+}
+
+/// `render` options.
+#[derive(Debug, Args)]
+pub struct RenderArgs {
+    /// Shading mode: flat, gouraud, phong, exact or reference
+    #[arg(long, default_value = "phong", value_parser = parse_shading)]
+    pub shading: Shading,
+    /// Output PNG file
+    #[arg(short = 'o', long = "output", value_name = "FILE.png")]
+    pub output: PathBuf,
+    /// Worker threads (0 = one per core); the image does not depend on it
+    #[arg(long, default_value_t = 0)]
+    pub threads: usize,
+    #[command(flatten)]
+    pub scene: SceneArgs,
+}
+
+/// `mesh` options.
+#[derive(Debug, Args)]
+pub struct MeshArgs {
+    /// Output OBJ file
+    #[arg(short = 'o', long = "output", value_name = "FILE.obj")]
+    pub output: PathBuf,
+    #[command(flatten)]
+    pub scene: SceneArgs,
+}
+
+fn parse_shading(s: &str) -> Result<Shading, String> {
+    Shading::parse(s).ok_or_else(|| format!("`{s}` is not one of flat, gouraud, phong, exact, reference"))
+}
+
+/// Runs a parsed command line.
+pub fn run(cli: Cli) -> Result<()> {
+    match cli.command {
+        Command::Render(a) => render(a),
+        Command::Mesh(a) => mesh(a),
+    }
+}
+
+fn render(a: RenderArgs) -> Result<()> {
+    check_output(&a.output)?;
+    let built = a.scene.build()?;
+    let opts = RenderOptions {
+        width: built.width,
+        height: built.height,
+        shading: a.shading,
+        cull: built.cull,
+        threads: a.threads,
+        ..RenderOptions::default()
+    };
+    let image = Renderer::new().render(&built.scene, &opts)?;
+    image.save_png(&a.output)?;
+    Ok(())
+}
+
+fn mesh(a: MeshArgs) -> Result<()> {
+    check_output(&a.output)?;
+    let (mesh, model) = a.scene.load_mesh()?;
+    let mesh = mesh.transformed(model.into())?;
+    let mut text = Vec::new();
+    mesh.write_obj(&mut text).context("formatting OBJ")?;
+    shadelab::image::write_atomic(&a.output, &text)?;
+    Ok(())
+}

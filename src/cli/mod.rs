@@ -1,0 +1,4 @@
+//! The `shadelab` command line: argument types and subcommands.
+
+pub mod args;
+pub mod commands;

@@ -1,0 +1,170 @@
+//! The indexed triangle mesh every stage consumes.
+
+use glam::Vec3;
+
+use super::normals::{estimate_vertex_normals, VertexNormals};
+use super::Surface;
+use crate::error::{Error, Result};
+
+/// An indexed triangle mesh with one normal per vertex.
+///
+/// A vertex is a (position, normal) pair, as a GPU sees it: a seam where the
+/// normal jumps is two vertices at one position. Triangles wind
+/// counter-clockwise seen from outside. A mesh may carry the analytic
+/// [`Surface`] it approximates, which the `exact` and `reference` shading
+/// modes need.
+///
+/// Invariants, checked by [`Mesh::new`]: equal numbers of positions and
+/// normals, every index in range, every coordinate finite, every normal unit
+/// length (within 1e-3; they are renormalized), at least one triangle.
+#[derive(Debug, Clone)]
+pub struct Mesh {
+    name: String,
+    positions: Vec<Vec3>,
+    normals: Vec<Vec3>,
+    triangles: Vec<[u32; 3]>,
+    surface: Option<Surface>,
+}
+
+impl Mesh {
+    /// Builds a mesh, validating the invariants listed on [`Mesh`].
+    ///
+    /// Normals are renormalized; a zero or non-finite normal is an error.
+    pub fn new(
+        name: impl Into<String>,
+        positions: Vec<Vec3>,
+        normals: Vec<Vec3>,
+        triangles: Vec<[u32; 3]>,
+    ) -> Result<Self> {
+        let name = name.into();
+        if positions.len() != normals.len() {
+            return Err(Error::Mesh(format!(
+                "{name}: {} positions but {} normals",
+                positions.len(),
+                normals.len()
+            )));
+        }
+        if triangles.is_empty() {
+            return Err(Error::Mesh(format!("{name}: no triangles")));
+        }
+        if positions.len() > u32::MAX as usize {
+            return Err(Error::Mesh(format!("{name}: too many vertices")));
+        }
+        if let Some(i) = positions.iter().position(|p| !p.is_finite()) {
+            return Err(Error::Mesh(format!("{name}: vertex {i} has a non-finite position")));
+        }
+        let n = positions.len() as u32;
+        if let Some((t, _)) = triangles
+            .iter()
+            .enumerate()
+            .find(|(_, t)| t.iter().any(|&i| i >= n))
+        {
+            return Err(Error::Mesh(format!(
+                "{name}: triangle {t} has a vertex index out of range (mesh has {n} vertices)"
+            )));
+        }
+        let mut normals = normals;
+        for (i, nrm) in normals.iter_mut().enumerate() {
+            let len = nrm.length();
+            if !len.is_finite() || len < 1e-20 {
+                return Err(Error::Mesh(format!("{name}: vertex {i} has a zero or non-finite normal")));
+            }
+            *nrm /= len;
+        }
+        Ok(Mesh {
+            name,
+            positions,
+            normals,
+            triangles,
+            surface: None,
+        })
+    }
+
+    /// Attaches the analytic surface this mesh approximates.
+    pub fn with_surface(mut self, surface: Surface) -> Self {
+        self.surface = Some(surface);
+        self
+    }
+
+    /// Replaces the vertex normals by estimates averaged from the incident
+    /// faces (see [`VertexNormals`]). [`VertexNormals::Exact`] keeps them.
+    pub fn with_vertex_normals(mut self, weighting: VertexNormals) -> Self {
+        if weighting != VertexNormals::Exact {
+            self.normals = estimate_vertex_normals(&self.positions, &self.triangles, weighting);
+        }
+        self
+    }
+
+    /// A short name for messages and labels (the spec or the file name).
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+
+    /// Object-space vertex positions.
+    pub fn positions(&self) -> &[Vec3] {
+        &self.positions
+    }
+
+    /// Unit vertex normals, one per position.
+    pub fn normals(&self) -> &[Vec3] {
+        &self.normals
+    }
+
+    /// Triangles as vertex-index triples, counter-clockwise from outside.
+    pub fn triangles(&self) -> &[[u32; 3]] {
+        &self.triangles
+    }
+
+    /// The analytic surface, if the mesh approximates one.
+    pub fn surface(&self) -> Option<&Surface> {
+        self.surface.as_ref()
+    }
+
+    /// Writes the mesh as Wavefront OBJ text (positions, normals, `f v//n`).
+    pub fn write_obj(&self, out: &mut impl std::io::Write) -> std::io::Result<()> {
+        writeln!(out, "# shadelab mesh {}", self.name)?;
+        writeln!(
+            out,
+            "# {} vertices, {} triangles",
+            self.positions.len(),
+            self.triangles.len()
+        )?;
+        for p in &self.positions {
+            writeln!(out, "v {} {} {}", p.x, p.y, p.z)?;
+        }
+        for n in &self.normals {
+            writeln!(out, "vn {} {} {}", n.x, n.y, n.z)?;
+        }
+        for t in &self.triangles {
+            let [a, b, c] = t.map(|i| i + 1);
+            writeln!(out, "f {a}//{a} {b}//{b} {c}//{c}")?;
+        }
+        Ok(())
+    }
+
+    /// Applies an affine map to positions (and, correctly, to normals),
+    /// keeping the analytic surface only when `keep_surface` is set (the
+    /// caller knows the surface is still described in the new frame).
+    pub fn transformed(&self, m: glam::DMat4) -> Result<Mesh> {
+        let nm = crate::scene::normal_matrix(glam::DMat3::from_mat4(m))?;
+        let positions = self
+            .positions
+            .iter()
+            .map(|p| m.transform_point3(p.as_dvec3()).as_vec3())
+            .collect();
+        let normals = self
+            .normals
+            .iter()
+            .map(|n| crate::scene::transform_normal(&nm, *n))
+            .collect();
+        let mirrored = glam::DMat3::from_mat4(m).determinant() < 0.0;
+        let triangles = if mirrored {
+            // A mirror flips the winding; swap two corners so faces stay
+            // counter-clockwise seen from outside.
+            self.triangles.iter().map(|&[a, b, c]| [a, c, b]).collect()
+        } else {
+            self.triangles.clone()
+        };
+        Mesh::new(self.name.clone(), positions, normals, triangles)
+    }
+}

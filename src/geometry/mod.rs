@@ -1,0 +1,19 @@
+//! Geometry: triangle meshes, their analytic surfaces, built-in shapes, OBJ
+//! loading and vertex-normal estimation.
+//!
+//! Everything here lives in object space; the scene places a mesh in the
+//! world with a model transform (see [`crate::scene`]).
+
+mod builtin;
+mod mesh;
+mod normals;
+mod obj;
+mod spec;
+mod surface;
+
+pub use builtin::{cube, icosphere, plane, torus, uv_sphere};
+pub use mesh::Mesh;
+pub use normals::{face_normal, VertexNormals};
+pub use obj::load_obj;
+pub use spec::MeshSpec;
+pub use surface::Surface;

@@ -1,0 +1,526 @@
+//! Wavefront OBJ loading.
+//!
+//! `tobj` does the triangulation and the single indexing, but on its own it
+//! is too lenient for a renderer that promises exact results. tobj 4.0.5
+//! accepts NaN and infinite coordinates; reads index 0 or a too-negative
+//! index in the `vt`/`vn` slot as "no index"; drops normal indices that
+//! dangle when the file has no `vn` at all; turns `l` polylines into
+//! triangles; divides positions by a fourth `v` value; misaligns `normals`
+//! and `positions` when only some corners have normals; splits vertices by
+//! texture coordinate even when those are unused; and refuses files for
+//! reasons a loader of geometry need not care about (an inline `#` comment,
+//! an empty `usemtl`, partial vertex colours, a byte-order mark that
+//! silently hides the first statement). Its errors carry no line number.
+//!
+//! So every line is checked here first, with its line number, and tobj is
+//! then given a normalized copy of just the geometry (`v`, `vn` and `f` with
+//! absolute indices) that it cannot misread.
+
+use std::borrow::Cow;
+use std::fmt::Write as _;
+use std::path::Path;
+
+use glam::Vec3;
+
+use super::normals::{estimate_vertex_normals, VertexNormals};
+use super::Mesh;
+use crate::error::{Error, Result};
+
+/// Loads an OBJ file as a [`Mesh`] named by the file name.
+///
+/// Polygons are fan-triangulated in the file's winding, and every distinct
+/// (position, normal) index pair becomes one vertex; texture coordinates,
+/// materials, groups, lines and points are ignored, and all objects and
+/// groups are merged. Corners without a `vn` get area-weighted normals
+/// estimated from the faces (see [`VertexNormals::Area`]).
+///
+/// Indices are 1-based; negative ones count back from the last element
+/// defined so far; positive ones may refer forward. A `\` at the end of a
+/// line continues it, `#` starts a comment anywhere, and UTF-8 and UTF-16
+/// byte-order marks are understood.
+///
+/// # Errors
+///
+/// [`Error::Io`] when the file cannot be read, and [`Error::Obj`], with the
+/// line number where there is one, for an unparsable or non-finite number,
+/// a `v` with fewer than 3 numbers or a `vn` without exactly 3, a face with
+/// fewer than 3 corners, an index that is malformed, zero or out of range, a
+/// zero-length normal used by a face, and a file without faces.
+pub fn load_obj(path: &Path) -> Result<Mesh> {
+    let bytes = std::fs::read(path).map_err(|source| Error::Io {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    let err = |line: Option<usize>, reason: String| Error::Obj {
+        path: path.to_path_buf(),
+        line,
+        reason,
+    };
+    let text = decode(&bytes).map_err(|reason| err(None, reason))?;
+    let geometry = scan(&text).map_err(|(line, reason)| err(line, reason))?;
+    let (positions, raw_normals, triangles) =
+        triangulate_with_tobj(&geometry).map_err(|reason| err(None, reason))?;
+
+    // A zero normal can only be the placeholder given to corners without a
+    // `vn` (the scan rejects zero-length normals the file uses).
+    let needs_estimate = raw_normals.iter().any(|n| *n == Vec3::ZERO);
+    let estimated = if needs_estimate {
+        estimate_vertex_normals(&positions, &triangles, VertexNormals::Area)
+    } else {
+        Vec::new()
+    };
+    let normals = raw_normals
+        .iter()
+        .enumerate()
+        .map(|(i, &n)| {
+            if n == Vec3::ZERO {
+                estimated[i]
+            } else {
+                // Normalize in f64: a normal like (1e30, 1e30, 1e30) is fine
+                // but its f32 length would overflow.
+                n.as_dvec3().normalize().as_vec3()
+            }
+        })
+        .collect();
+
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_else(|| path.display().to_string());
+    Mesh::new(name, positions, normals, triangles).map_err(|e| match e {
+        Error::Mesh(reason) => err(None, reason),
+        other => other,
+    })
+}
+
+/// Text from the file's bytes. Only the statements we read must be valid
+/// text: a Latin-1 byte in a material name must not sink the file, so
+/// invalid UTF-8 becomes U+FFFD, which then fails number parsing (with a
+/// line number) only if it is inside geometry.
+fn decode(bytes: &[u8]) -> Result<Cow<'_, str>, String> {
+    let utf16 = |rest: &[u8], big_endian: bool| -> Result<Cow<'_, str>, String> {
+        if rest.len() % 2 != 0 {
+            return Err("UTF-16 text with an odd number of bytes".into());
+        }
+        let units = rest.chunks_exact(2).map(|b| {
+            if big_endian {
+                u16::from_be_bytes([b[0], b[1]])
+            } else {
+                u16::from_le_bytes([b[0], b[1]])
+            }
+        });
+        Ok(Cow::Owned(
+            char::decode_utf16(units)
+                .map(|c| c.unwrap_or(char::REPLACEMENT_CHARACTER))
+                .collect(),
+        ))
+    };
+    if let Some(rest) = bytes.strip_prefix(b"\xEF\xBB\xBF") {
+        Ok(String::from_utf8_lossy(rest))
+    } else if let Some(rest) = bytes.strip_prefix(b"\xFE\xFF") {
+        utf16(rest, true)
+    } else if let Some(rest) = bytes.strip_prefix(b"\xFF\xFE") {
+        utf16(rest, false)
+    } else {
+        Ok(String::from_utf8_lossy(bytes))
+    }
+}
+
+/// Statements joined across `\` continuations, comments removed, each with
+/// the 1-based number of its first physical line.
+fn logical_lines(text: &str) -> Vec<(usize, Cow<'_, str>)> {
+    let mut out = Vec::new();
+    let mut pending: Option<(usize, String)> = None;
+    for (i, raw) in text.split('\n').enumerate() {
+        let raw = raw.strip_suffix('\r').unwrap_or(raw);
+        // Comments go first, so a comment ending in `\` (a Windows path, say)
+        // cannot swallow the next statement.
+        let line = raw.find('#').map_or(raw, |at| &raw[..at]);
+        let (body, continued) = match line.trim_end().strip_suffix('\\') {
+            Some(body) => (body, true),
+            None => (line, false),
+        };
+        match pending.take() {
+            None if !continued => out.push((i + 1, Cow::Borrowed(body))),
+            None => pending = Some((i + 1, format!("{body} "))),
+            Some((first, mut joined)) => {
+                joined.push_str(body);
+                if continued {
+                    joined.push(' ');
+                    pending = Some((first, joined));
+                } else {
+                    out.push((first, Cow::Owned(joined)));
+                }
+            }
+        }
+    }
+    out.extend(pending.map(|(first, joined)| (first, Cow::Owned(joined))));
+    out
+}
+
+/// One face corner, as 0-based indices into the file's arrays.
+#[derive(Debug, Clone, Copy)]
+struct Corner {
+    v: usize,
+    vn: Option<usize>,
+}
+
+/// The validated geometry of a file.
+#[derive(Debug, Default)]
+struct Geometry {
+    positions: Vec<[f32; 3]>,
+    normals: Vec<[f32; 3]>,
+    corners: Vec<Corner>,
+    /// Each face's corner count; the corners are consecutive in `corners`.
+    face_sizes: Vec<usize>,
+}
+
+/// Element kinds, for index resolution and messages.
+#[derive(Clone, Copy)]
+enum Kind {
+    Position,
+    Texcoord,
+    Normal,
+}
+
+impl Kind {
+    fn singular(self) -> &'static str {
+        match self {
+            Kind::Position => "vertex",
+            Kind::Texcoord => "texture coordinate",
+            Kind::Normal => "normal",
+        }
+    }
+
+    fn plural(self) -> &'static str {
+        match self {
+            Kind::Position => "vertices",
+            Kind::Texcoord => "texture coordinates",
+            Kind::Normal => "normals",
+        }
+    }
+}
+
+type ScanError = (Option<usize>, String);
+
+/// Checks every statement and collects the geometry.
+fn scan(text: &str) -> Result<Geometry, ScanError> {
+    let lines = logical_lines(text);
+
+    // Positive indices may point forward, so they are checked against the
+    // file's totals; counting first keeps the errors in line order.
+    let mut totals = [0usize; 3];
+    for (_, line) in &lines {
+        match line.split_whitespace().next() {
+            Some("v") => totals[0] += 1,
+            Some("vt") => totals[1] += 1,
+            Some("vn") => totals[2] += 1,
+            _ => {}
+        }
+    }
+
+    let mut g = Geometry::default();
+    let mut texcoords = 0usize;
+    // The line of each `vn`, to name it if a face uses it while zero.
+    let mut normal_lines = Vec::new();
+    let mut face_lines = Vec::new();
+    for (number, line) in &lines {
+        let at = |reason: String| (Some(*number), reason);
+        let mut words = line.split_whitespace();
+        match words.next() {
+            Some("v") => {
+                let values = parse_numbers(words, "vertex").map_err(at)?;
+                if values.len() < 3 {
+                    return Err(at(format!(
+                        "`v` needs at least 3 coordinates, found {}",
+                        values.len()
+                    )));
+                }
+                // A fourth number is a weight for rational curves, meaningless
+                // for polygons (tobj would divide by it); more are colours.
+                g.positions.push([values[0], values[1], values[2]]);
+            }
+            Some("vn") => {
+                let values = parse_numbers(words, "normal").map_err(at)?;
+                if values.len() != 3 {
+                    return Err(at(format!(
+                        "`vn` needs exactly 3 coordinates, found {}",
+                        values.len()
+                    )));
+                }
+                g.normals.push([values[0], values[1], values[2]]);
+                normal_lines.push(*number);
+            }
+            Some("vt") => {
+                let values = parse_numbers(words, "texture").map_err(at)?;
+                if values.is_empty() || values.len() > 3 {
+                    return Err(at(format!(
+                        "`vt` needs 1 to 3 coordinates, found {}",
+                        values.len()
+                    )));
+                }
+                texcoords += 1;
+            }
+            Some("f") => {
+                let so_far = [g.positions.len(), texcoords, g.normals.len()];
+                let start = g.corners.len();
+                for word in words {
+                    let corner = parse_corner(word, so_far, totals).map_err(at)?;
+                    g.corners.push(corner);
+                }
+                let size = g.corners.len() - start;
+                if size < 3 {
+                    return Err(at(format!("a face needs at least 3 corners, found {size}")));
+                }
+                g.face_sizes.push(size);
+                face_lines.push(*number);
+            }
+            // Everything else (o, g, s, usemtl, mtllib, l, p, vp, curves, and
+            // unknown extensions) carries nothing a triangle mesh needs.
+            _ => {}
+        }
+    }
+
+    if g.face_sizes.is_empty() {
+        return Err((
+            None,
+            format!(
+                "no faces (`f` statements) to render; the file has {} vertices (`l` and `p` elements are ignored)",
+                g.positions.len()
+            ),
+        ));
+    }
+
+    // A zero normal would become NaN when normalized; it can only be checked
+    // once all `vn` lines are read, since faces may refer forward.
+    let mut corners = g.corners.iter();
+    for (&size, &face_line) in g.face_sizes.iter().zip(&face_lines) {
+        for corner in corners.by_ref().take(size) {
+            if let Some(vn) = corner.vn {
+                if g.normals[vn] == [0.0; 3] {
+                    return Err((
+                        Some(normal_lines[vn]),
+                        format!("normal has zero length (used by the face on line {face_line})"),
+                    ));
+                }
+            }
+        }
+    }
+    Ok(g)
+}
+
+/// Parses the numbers of a `v`, `vn` or `vt` statement, all of which must be
+/// finite: NaN and ±inf (tobj accepts both, and `1e39` overflows to inf)
+/// would poison every computation they touch.
+fn parse_numbers<'a>(words: impl Iterator<Item = &'a str>, what: &str) -> Result<Vec<f32>, String> {
+    words
+        .map(|word| {
+            let x: f32 = word
+                .parse()
+                .map_err(|_| format!("{what} coordinate `{word}` is not a number"))?;
+            if x.is_finite() {
+                Ok(x)
+            } else {
+                Err(format!("{what} coordinate `{word}` is not finite"))
+            }
+        })
+        .collect()
+}
+
+/// Parses `v`, `v/vt`, `v//vn` or `v/vt/vn`. `so_far` and `totals` count
+/// positions, texture coordinates and normals (defined before this face, and
+/// in the whole file).
+fn parse_corner(word: &str, so_far: [usize; 3], totals: [usize; 3]) -> Result<Corner, String> {
+    let mut fields = word.split('/');
+    let v = fields.next().unwrap_or_default();
+    let vt = fields.next().unwrap_or_default();
+    let vn = fields.next().unwrap_or_default();
+    if fields.next().is_some() {
+        return Err(format!(
+            "face corner `{word}` has more than 3 `/`-separated indices"
+        ));
+    }
+    if v.is_empty() {
+        return Err(format!("face corner `{word}` has no vertex index"));
+    }
+    let v = resolve(v, Kind::Position, so_far[0], totals[0])?;
+    // Texture coordinates are unused, but a bad index means a broken file.
+    if !vt.is_empty() {
+        resolve(vt, Kind::Texcoord, so_far[1], totals[1])?;
+    }
+    let vn = if vn.is_empty() {
+        None
+    } else {
+        Some(resolve(vn, Kind::Normal, so_far[2], totals[2])?)
+    };
+    Ok(Corner { v, vn })
+}
+
+/// A 1-based or negative (relative) OBJ index as a 0-based one.
+fn resolve(text: &str, kind: Kind, so_far: usize, total: usize) -> Result<usize, String> {
+    let name = kind.singular();
+    let k: i64 = text
+        .parse()
+        .map_err(|_| format!("{name} index `{text}` is not a whole number"))?;
+    if k == 0 {
+        return Err(format!(
+            "{name} index 0 is invalid (OBJ indices start at 1)"
+        ));
+    }
+    if k > 0 {
+        let i = (k - 1) as u64;
+        if i >= total as u64 {
+            return Err(format!(
+                "{name} index {k} is out of range (the file has {total} {})",
+                kind.plural()
+            ));
+        }
+        Ok(i as usize)
+    } else {
+        // `so_far` fits an i64 (it counts lines in memory) and `k` < 0, so
+        // this cannot overflow.
+        let i = so_far as i64 + k;
+        if i < 0 {
+            return Err(format!(
+                "{name} index {k} is out of range ({so_far} {} defined before this face)",
+                kind.plural()
+            ));
+        }
+        Ok(i as usize)
+    }
+}
+
+/// Converts tobj's float type (f32, or f64 with its `use_f64` feature).
+fn to_f32(x: impl Into<f64>) -> f32 {
+    x.into() as f32
+}
+
+/// Runs tobj on the validated geometry and returns positions, raw normals
+/// (zero where the file gave none) and triangles.
+fn triangulate_with_tobj(g: &Geometry) -> Result<(Vec<Vec3>, Vec<Vec3>, Vec<[u32; 3]>), String> {
+    let expected_triangles: usize = g.face_sizes.iter().map(|&n| n - 2).sum();
+    if expected_triangles.saturating_mul(3) > u32::MAX as usize {
+        return Err(format!("{expected_triangles} triangles are too many"));
+    }
+
+    // Every corner gets a normal index, so tobj keeps normals aligned with
+    // positions: corners without one use a zero placeholder at index 1.
+    // Leaving out `vt`, `o`, `g` and `usemtl` makes tobj key vertices by
+    // (position, normal) alone and keep one model, so vertices are shared
+    // across groups and texture seams as the mesh expects.
+    let mut obj =
+        String::with_capacity(32 * (g.positions.len() + g.normals.len() + g.face_sizes.len()));
+    obj.push_str("vn 0 0 0\n");
+    // `Display` for f32 prints the shortest text that parses back to the
+    // same value, so the round trip is exact.
+    for [x, y, z] in &g.positions {
+        let _ = writeln!(obj, "v {x} {y} {z}");
+    }
+    for [x, y, z] in &g.normals {
+        let _ = writeln!(obj, "vn {x} {y} {z}");
+    }
+    let mut corners = g.corners.iter();
+    for &size in &g.face_sizes {
+        obj.push('f');
+        for c in corners.by_ref().take(size) {
+            let _ = write!(obj, " {}//{}", c.v + 1, c.vn.map_or(1, |n| n + 2));
+        }
+        obj.push('\n');
+    }
+
+    let options = tobj::LoadOptions {
+        triangulate: true,
+        single_index: true,
+        ignore_points: true,
+        ignore_lines: true,
+        ..Default::default()
+    };
+    // No `mtllib` is passed on, so the material loader is never called;
+    // materials are not the renderer's business.
+    let (models, _materials) = tobj::load_obj_buf(&mut obj.as_bytes(), &options, |_| {
+        Err(tobj::LoadError::OpenFileFailed)
+    })
+    .map_err(|e| format!("tobj rejected the validated geometry: {e}"))?;
+
+    let mut positions = Vec::new();
+    let mut normals = Vec::new();
+    let mut triangles = Vec::with_capacity(expected_triangles);
+    for model in &models {
+        let m = &model.mesh;
+        if m.positions.len() % 3 != 0
+            || m.normals.len() != m.positions.len()
+            || m.indices.len() % 3 != 0
+        {
+            return Err("tobj returned inconsistent arrays".into());
+        }
+        let base = positions.len();
+        positions.extend(
+            m.positions
+                .chunks_exact(3)
+                .map(|p| Vec3::new(to_f32(p[0]), to_f32(p[1]), to_f32(p[2]))),
+        );
+        normals.extend(
+            m.normals
+                .chunks_exact(3)
+                .map(|n| Vec3::new(to_f32(n[0]), to_f32(n[1]), to_f32(n[2]))),
+        );
+        for t in m.indices.chunks_exact(3) {
+            let mut tri = [0u32; 3];
+            for (out, &i) in tri.iter_mut().zip(t) {
+                *out = u32::try_from(base + i as usize)
+                    .map_err(|_| "too many vertices".to_string())?;
+            }
+            triangles.push(tri);
+        }
+    }
+    // A cheap guard against tobj changing how it triangulates.
+    if triangles.len() != expected_triangles {
+        return Err(format!(
+            "tobj made {} triangles where {expected_triangles} were expected",
+            triangles.len()
+        ));
+    }
+    Ok((positions, normals, triangles))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn continuations_and_comments() {
+        let lines = logical_lines("v 1 \\\n 2 3 # c\r\n# a\\\nf 1 2 3\\");
+        let got: Vec<_> = lines
+            .iter()
+            .map(|(n, l)| (*n, l.trim().to_string()))
+            .collect();
+        assert_eq!(
+            got,
+            vec![
+                (1, "v 1   2 3".to_string()),
+                (3, String::new()),
+                (4, "f 1 2 3".to_string())
+            ]
+        );
+    }
+
+    #[test]
+    fn relative_and_forward_indices() {
+        assert_eq!(resolve("-1", Kind::Position, 3, 5).unwrap(), 2);
+        assert_eq!(resolve("-3", Kind::Position, 3, 5).unwrap(), 0);
+        assert!(resolve("-4", Kind::Position, 3, 5).is_err());
+        assert_eq!(resolve("5", Kind::Position, 3, 5).unwrap(), 4);
+        assert!(resolve("6", Kind::Position, 3, 5).is_err());
+        assert!(resolve("0", Kind::Normal, 3, 5).is_err());
+        assert!(resolve("-9223372036854775808", Kind::Normal, 3, 5).is_err());
+        assert!(resolve("99999999999999999999", Kind::Normal, 3, 5).is_err());
+    }
+
+    #[test]
+    fn decodes_byte_order_marks() {
+        assert_eq!(decode(b"\xEF\xBB\xBFv").unwrap(), "v");
+        assert_eq!(decode(b"\xFE\xFF\x00v\x00n").unwrap(), "vn");
+        assert_eq!(decode(b"\xFF\xFEv\x00").unwrap(), "v");
+        assert!(decode(b"\xFF\xFEv").is_err());
+    }
+}

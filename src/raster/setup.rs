@@ -1,0 +1,197 @@
+//! Triangle setup: fixed-point edge functions, bounding box, fill rule and
+//! exact per-row spans.
+
+use glam::I64Vec2;
+
+use super::fixed::SUBPIXEL_ONE;
+
+/// The winding of a triangle as seen on screen.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Winding {
+    /// Counter-clockwise on screen: a front face of an outward-wound mesh.
+    CounterClockwise,
+    /// Clockwise on screen: a back face.
+    Clockwise,
+}
+
+/// One edge function `E(p) = a·p.x + b·p.y + c` in fixed-point units,
+/// positive inside. `bias` is 0 for top and left edges and 1 otherwise, so
+/// a pixel is inside exactly when `E ≥ bias`: a centre on a shared edge
+/// goes to the one triangle for which that edge is top or left.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Edge {
+    pub a: i64,
+    pub b: i64,
+    pub c: i64,
+    pub bias: i64,
+}
+
+impl Edge {
+    /// The edge from `p` to `q`, for a triangle whose interior is on the
+    /// positive side (clockwise on screen with y down).
+    fn new(p: I64Vec2, q: I64Vec2) -> Edge {
+        let d = q - p;
+        // Top edge: horizontal with the interior below; left edge: going up.
+        let top_left = (d.y == 0 && d.x > 0) || d.y < 0;
+        Edge {
+            a: -d.y,
+            b: d.x,
+            c: d.y * p.x - d.x * p.y,
+            bias: if top_left { 0 } else { 1 },
+        }
+    }
+
+    /// The edge value at a fixed-point position.
+    #[inline]
+    pub fn eval(&self, x: i64, y: i64) -> i64 {
+        self.a * x + self.b * y + self.c
+    }
+}
+
+/// Floor and ceiling of `n / d` for `d ≠ 0`, exact in integers.
+#[inline]
+fn div_floor(n: i64, d: i64) -> i64 {
+    let q = n / d;
+    if (n % d != 0) && ((n < 0) != (d < 0)) {
+        q - 1
+    } else {
+        q
+    }
+}
+
+#[inline]
+fn div_ceil(n: i64, d: i64) -> i64 {
+    -div_floor(-n, d)
+}
+
+/// A set-up triangle: its vertices in canonical order (interior on the
+/// positive side of all three edges), the edges, twice its area and its
+/// pixel bounding box clipped to the viewport.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Setup {
+    /// Edge `i` is opposite vertex `i`, so `E_i(p) / area` is vertex `i`'s
+    /// screen-space barycentric weight.
+    pub edges: [Edge; 3],
+    /// Twice the area in fixed-point units squared, > 0.
+    pub area: i64,
+    /// Inclusive pixel box `[x0, y0, x1, y1]`, inside the viewport.
+    pub bbox: [i32; 4],
+    /// Whether canonical order swapped input vertices 1 and 2.
+    pub swapped: bool,
+}
+
+impl Setup {
+    /// Sets up a triangle from snapped window positions (y down). Returns
+    /// `None` for zero area or when no pixel centre of the viewport can be
+    /// covered, else the setup and the on-screen winding of the input order.
+    pub fn new(v: [I64Vec2; 3], width: u32, height: u32) -> Option<(Setup, Winding)> {
+        let cross = (v[1] - v[0]).perp_dot(v[2] - v[0]);
+        if cross == 0 {
+            return None;
+        }
+        // With y down a positive cross product is clockwise on screen.
+        let winding = if cross > 0 { Winding::Clockwise } else { Winding::CounterClockwise };
+        let swapped = cross < 0;
+        let v = if swapped { [v[0], v[2], v[1]] } else { v };
+        let half = SUBPIXEL_ONE / 2;
+        let min = v[0].min(v[1]).min(v[2]);
+        let max = v[0].max(v[1]).max(v[2]);
+        // Pixel i is a candidate when its centre i·ONE + ONE/2 lies in [min, max].
+        let lo = |m: i64| div_ceil(m - half, SUBPIXEL_ONE);
+        let hi = |m: i64| div_floor(m - half, SUBPIXEL_ONE);
+        let bbox = [
+            lo(min.x).max(0),
+            lo(min.y).max(0),
+            hi(max.x).min(width as i64 - 1),
+            hi(max.y).min(height as i64 - 1),
+        ];
+        if bbox[0] > bbox[2] || bbox[1] > bbox[3] {
+            return None;
+        }
+        let edges = [Edge::new(v[1], v[2]), Edge::new(v[2], v[0]), Edge::new(v[0], v[1])];
+        Some((
+            Setup {
+                edges,
+                area: cross.abs(),
+                bbox: bbox.map(|b| b as i32),
+                swapped,
+            },
+            winding,
+        ))
+    }
+
+    /// The covered pixels of row `y` as an inclusive range, computed exactly
+    /// from the edge functions, or `None` if the row is empty.
+    #[inline]
+    pub fn span(&self, y: i32) -> Option<(i32, i32)> {
+        let one = SUBPIXEL_ONE;
+        let py = y as i64 * one + one / 2;
+        let (mut x0, mut x1) = (self.bbox[0] as i64, self.bbox[2] as i64);
+        for e in &self.edges {
+            // Need a·(x·ONE + ONE/2) + r ≥ bias with r = b·py + c.
+            let n = e.bias - e.b * py - e.c - e.a * (one / 2);
+            let d = e.a * one;
+            if d > 0 {
+                x0 = x0.max(div_ceil(n, d));
+            } else if d < 0 {
+                x1 = x1.min(div_floor(n, d));
+            } else if n > 0 {
+                return None;
+            }
+        }
+        (x0 <= x1).then_some((x0 as i32, x1 as i32))
+    }
+
+    /// Calls `f(y, x0, x1)` for every non-empty span in rows `y0..=y1`
+    /// (clamped to the bounding box).
+    #[inline]
+    pub fn for_each_span(&self, y0: i32, y1: i32, mut f: impl FnMut(i32, i32, i32)) {
+        for y in y0.max(self.bbox[1])..=y1.min(self.bbox[3]) {
+            if let Some((x0, x1)) = self.span(y) {
+                f(y, x0, x1);
+            }
+        }
+    }
+
+    /// The three edge values at the centre of pixel `(x, y)` (without the
+    /// fill-rule bias); they sum to `area`.
+    #[inline]
+    pub fn edge_values(&self, x: i32, y: i32) -> [i64; 3] {
+        let one = SUBPIXEL_ONE;
+        let (px, py) = (x as i64 * one + one / 2, y as i64 * one + one / 2);
+        self.edges.map(|e| e.eval(px, py))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn floor_and_ceil_division() {
+        for n in -20i64..20 {
+            for d in [-7i64, -3, -1, 1, 2, 5] {
+                let exact = n as f64 / d as f64;
+                assert_eq!(div_floor(n, d), exact.floor() as i64, "{n}/{d}");
+                assert_eq!(div_ceil(n, d), exact.ceil() as i64, "{n}/{d}");
+            }
+        }
+    }
+
+    #[test]
+    fn spans_match_per_pixel_edge_tests() {
+        let o = SUBPIXEL_ONE;
+        let tri = [I64Vec2::new(3 * o + 17, o), I64Vec2::new(40 * o, 9 * o + 128), I64Vec2::new(o / 2, 30 * o)];
+        let (s, _) = Setup::new(tri, 64, 64).unwrap();
+        for y in 0..64 {
+            let brute: Vec<i32> = (0..64)
+                .filter(|&x| {
+                    let e = s.edge_values(x, y);
+                    (0..3).all(|i| e[i] >= s.edges[i].bias)
+                })
+                .collect();
+            let span: Vec<i32> = s.span(y).map(|(a, b)| (a..=b).collect()).unwrap_or_default();
+            assert_eq!(brute, span, "row {y}");
+        }
+    }
+}

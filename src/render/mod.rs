@@ -1,0 +1,223 @@
+//! Rendering a [`Scene`] to an [`Image`]: the raster modes and the
+//! ray-cast reference.
+
+mod bands;
+mod frame;
+mod modes;
+mod reference;
+
+use std::fmt;
+
+pub use frame::FrameStats;
+pub use reference::{Hit, RayCaster};
+
+use crate::error::{Error, Result};
+use crate::image::Image;
+use crate::scene::Scene;
+
+/// Largest accepted width or height, in pixels.
+pub const MAX_DIMENSION: u32 = 16384;
+/// Largest accepted image, in pixels (2²⁶, e.g. 8192×8192).
+pub const MAX_PIXELS: u64 = 1 << 26;
+
+/// How surfaces are shaded.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Shading {
+    /// One geometric normal per triangle; the equation per pixel.
+    Flat,
+    /// The equation per vertex; linear colours interpolated.
+    Gouraud,
+    /// Normals interpolated and renormalized; the equation per pixel.
+    Phong,
+    /// The analytic surface's normal at the rasterized point.
+    Exact,
+    /// The analytic surface ray-cast and supersampled: the ground truth.
+    Reference,
+}
+
+impl Shading {
+    /// Every mode, in the order sheets show them.
+    pub const ALL: [Shading; 5] = [
+        Shading::Flat,
+        Shading::Gouraud,
+        Shading::Phong,
+        Shading::Exact,
+        Shading::Reference,
+    ];
+
+    /// The CLI name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Shading::Flat => "flat",
+            Shading::Gouraud => "gouraud",
+            Shading::Phong => "phong",
+            Shading::Exact => "exact",
+            Shading::Reference => "reference",
+        }
+    }
+
+    /// Parses a CLI name.
+    pub fn parse(s: &str) -> Option<Self> {
+        Shading::ALL.into_iter().find(|m| m.name() == s)
+    }
+
+    /// Whether the mode needs every mesh to carry an analytic surface.
+    pub fn needs_surface(self) -> bool {
+        matches!(self, Shading::Exact | Shading::Reference)
+    }
+}
+
+impl fmt::Display for Shading {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// Back-face culling.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Cull {
+    /// Draw both sides.
+    #[default]
+    None,
+    /// Skip triangles that wind clockwise on screen (for mirrored model
+    /// transforms, counter-clockwise: outward faces stay front faces).
+    Back,
+}
+
+/// Image size, mode and execution settings.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RenderOptions {
+    /// Width in pixels, 1..=[`MAX_DIMENSION`].
+    pub width: u32,
+    /// Height in pixels, 1..=[`MAX_DIMENSION`].
+    pub height: u32,
+    /// The shading mode.
+    pub shading: Shading,
+    /// Back-face culling.
+    pub cull: Cull,
+    /// Worker threads; 0 means one per available core. The image does not
+    /// depend on it.
+    pub threads: usize,
+    /// `reference` samples per pixel along each axis (4 means 4x4).
+    pub reference_samples: u32,
+}
+
+impl Default for RenderOptions {
+    /// 512×512, Phong, no culling, all cores, 4x4 reference samples.
+    fn default() -> Self {
+        RenderOptions {
+            width: 512,
+            height: 512,
+            shading: Shading::Phong,
+            cull: Cull::None,
+            threads: 0,
+            reference_samples: 4,
+        }
+    }
+}
+
+impl RenderOptions {
+    /// Options for a size and mode, defaults otherwise.
+    pub fn new(width: u32, height: u32, shading: Shading) -> Self {
+        RenderOptions {
+            width,
+            height,
+            shading,
+            ..RenderOptions::default()
+        }
+    }
+
+    /// Checks the size limits and the sample count.
+    pub fn validate(&self) -> Result<()> {
+        let (w, h) = (self.width, self.height);
+        let size_err = |reason: String| Err(Error::ImageSize { width: w, height: h, reason });
+        if w == 0 || h == 0 {
+            return size_err("width and height must be at least 1".into());
+        }
+        if w > MAX_DIMENSION || h > MAX_DIMENSION {
+            return size_err(format!("width and height are limited to {MAX_DIMENSION}"));
+        }
+        if w as u64 * h as u64 > MAX_PIXELS {
+            return size_err(format!("images are limited to {MAX_PIXELS} pixels"));
+        }
+        if !(1..=16).contains(&self.reference_samples) {
+            return Err(Error::value("reference samples", "must be 1 to 16 per axis"));
+        }
+        Ok(())
+    }
+}
+
+/// A renderer that keeps its buffers between frames (for animation and
+/// benchmarks; [`render`] is the one-shot form).
+#[derive(Default)]
+pub struct Renderer {
+    buffers: frame::FrameBuffers,
+    stats: FrameStats,
+}
+
+impl fmt::Debug for Renderer {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.debug_struct("Renderer").field("stats", &self.stats).finish()
+    }
+}
+
+impl Renderer {
+    /// A renderer with empty buffers.
+    pub fn new() -> Self {
+        Renderer::default()
+    }
+
+    /// Renders a frame into a new image.
+    pub fn render(&mut self, scene: &Scene, opts: &RenderOptions) -> Result<Image> {
+        let mut image = Image::new(0, 0);
+        self.render_into(scene, opts, &mut image)?;
+        Ok(image)
+    }
+
+    /// Renders a frame into `image`, resizing it and reusing its memory.
+    pub fn render_into(&mut self, scene: &Scene, opts: &RenderOptions, image: &mut Image) -> Result<()> {
+        opts.validate()?;
+        scene.validate()?;
+        if opts.shading.needs_surface() {
+            if let Some(o) = scene.objects.iter().find(|o| o.mesh.surface().is_none()) {
+                return Err(Error::NoSurface {
+                    mode: opts.shading.name().into(),
+                    mesh: o.mesh.name().into(),
+                });
+            }
+        }
+        image.resize(opts.width, opts.height);
+        let rgba = image.as_rgba_mut();
+        let b = &mut self.buffers;
+        self.stats = match opts.shading {
+            Shading::Flat => frame::draw::<modes::Flat>(b, scene, opts, rgba)?,
+            Shading::Gouraud => frame::draw::<modes::Gouraud>(b, scene, opts, rgba)?,
+            Shading::Phong => frame::draw::<modes::Phong>(b, scene, opts, rgba)?,
+            Shading::Exact => frame::draw::<modes::Exact>(b, scene, opts, rgba)?,
+            Shading::Reference => {
+                reference::draw(scene, opts, rgba)?;
+                FrameStats::default()
+            }
+        };
+        Ok(())
+    }
+
+    /// Statistics of the last raster frame.
+    pub fn stats(&self) -> FrameStats {
+        self.stats
+    }
+}
+
+/// Renders a scene once.
+///
+/// ```
+/// use shadelab::{geometry::uv_sphere, render, RenderOptions, Scene, Object, Shading};
+/// let scene = Scene::with_object(Object::new(uv_sphere(32, 16)?));
+/// let image = render(&scene, &RenderOptions::new(128, 128, Shading::Phong))?;
+/// assert_eq!(image.pixel(0, 0), [0, 0, 0, 255]); // background
+/// assert_ne!(image.pixel(64, 64), [0, 0, 0, 255]); // the sphere
+/// # Ok::<(), shadelab::Error>(())
+/// ```
+pub fn render(scene: &Scene, opts: &RenderOptions) -> Result<Image> {
+    Renderer::new().render(scene, opts)
+}

@@ -1,0 +1,78 @@
+//! Materials: the coefficients of the CONVENTIONS.md shading equation.
+
+use glam::Vec3;
+
+use crate::error::{Error, Result};
+
+/// Which specular lobe the shading equation uses.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum SpecularModel {
+    /// `max(0, r·v)^s` with `r = 2(n·l)n − l`.
+    #[default]
+    Phong,
+    /// `max(0, n·h)^s` with `h = normalize(l + v)`.
+    Blinn,
+}
+
+impl SpecularModel {
+    /// Parses `phong` or `blinn`.
+    pub fn parse(s: &str) -> Option<Self> {
+        match s {
+            "phong" => Some(SpecularModel::Phong),
+            "blinn" => Some(SpecularModel::Blinn),
+            _ => None,
+        }
+    }
+}
+
+/// Surface appearance: `ambient·albedo + Σ light·(kd·albedo·max(0,n·l) + ks·spec)`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Material {
+    /// Linear RGB albedo, each component in [0, 1].
+    pub albedo: Vec3,
+    /// Ambient factor (≥ 0).
+    pub ambient: f32,
+    /// Diffuse factor (≥ 0).
+    pub kd: f32,
+    /// Specular factor (≥ 0; 0 turns the specular term off entirely).
+    pub ks: f32,
+    /// Specular exponent (≥ 0).
+    pub shininess: f32,
+    /// The specular lobe.
+    pub specular: SpecularModel,
+}
+
+impl Default for Material {
+    /// The CONVENTIONS.md defaults: albedo (0.8, 0.2, 0.2), ambient 0.05,
+    /// kd 1, ks 0.5, shininess 64, Phong lobe.
+    fn default() -> Self {
+        Material {
+            albedo: Vec3::new(0.8, 0.2, 0.2),
+            ambient: 0.05,
+            kd: 1.0,
+            ks: 0.5,
+            shininess: 64.0,
+            specular: SpecularModel::Phong,
+        }
+    }
+}
+
+impl Material {
+    /// Checks every coefficient is finite and in range.
+    pub fn validate(&self) -> Result<()> {
+        if !self.albedo.is_finite() || self.albedo.min_element() < 0.0 || self.albedo.max_element() > 1.0 {
+            return Err(Error::value("albedo", "components must be in [0, 1]"));
+        }
+        for (name, v) in [
+            ("ambient", self.ambient),
+            ("kd", self.kd),
+            ("ks", self.ks),
+            ("shininess", self.shininess),
+        ] {
+            if !v.is_finite() || v < 0.0 {
+                return Err(Error::value(name, "must be a finite number ≥ 0"));
+            }
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,140 @@
+//! The lighting equation of CONVENTIONS.md, in `f32`, world space, local
+//! viewer. Every mode, including the reference, shades through [`shade`],
+//! so error figures measure geometry and normals, not arithmetic.
+
+use glam::Vec3;
+
+use crate::scene::{Light, Material, Scene, SpecularModel};
+
+/// A light reduced to what the equation needs.
+#[derive(Debug, Clone, Copy)]
+enum LightF {
+    Directional { l: Vec3, color: Vec3 },
+    Point { position: Vec3, color: Vec3 },
+}
+
+/// The per-frame part of the equation: the lights and the eye.
+#[derive(Debug, Clone)]
+pub struct Lighting {
+    lights: Vec<LightF>,
+    eye: Vec3,
+}
+
+impl Lighting {
+    /// Prepares the scene's lights (directions normalized once, in `f64`).
+    pub fn new(scene: &Scene) -> Self {
+        let lights = scene
+            .lights
+            .iter()
+            .map(|l| match *l {
+                Light::Directional { direction, color } => LightF::Directional {
+                    l: direction.normalize_or_zero().as_vec3(),
+                    color,
+                },
+                Light::Point { position, color } => LightF::Point {
+                    position: position.as_vec3(),
+                    color,
+                },
+            })
+            .collect();
+        Lighting {
+            lights,
+            eye: scene.camera.eye.as_vec3(),
+        }
+    }
+}
+
+/// The per-material part of the equation, premultiplied.
+#[derive(Debug, Clone, Copy)]
+pub struct SurfaceParams {
+    ambient: Vec3,
+    diffuse: Vec3,
+    ks: f32,
+    shininess: f32,
+    model: SpecularModel,
+}
+
+impl SurfaceParams {
+    /// Premultiplies a material's coefficients.
+    pub fn new(m: &Material) -> Self {
+        SurfaceParams {
+            ambient: m.ambient * m.albedo,
+            diffuse: m.kd * m.albedo,
+            ks: m.ks,
+            shininess: m.shininess,
+            model: m.specular,
+        }
+    }
+
+    /// Whether the specular term can be non-zero (it is skipped when not).
+    pub fn has_specular(&self) -> bool {
+        self.ks > 0.0
+    }
+}
+
+/// Specular lobes as compile-time choices, so each inner loop carries only
+/// the lobe it uses and none at all when `ks = 0`.
+pub(crate) mod lobe {
+    /// No specular term.
+    pub const NONE: u8 = 0;
+    /// Phong's reflected-vector lobe.
+    pub const PHONG: u8 = 1;
+    /// Blinn's half-vector lobe.
+    pub const BLINN: u8 = 2;
+}
+
+impl SurfaceParams {
+    /// The lobe constant for [`shade_lobe`].
+    pub(crate) fn lobe(&self) -> u8 {
+        match (self.has_specular(), self.model) {
+            (false, _) => lobe::NONE,
+            (true, SpecularModel::Phong) => lobe::PHONG,
+            (true, SpecularModel::Blinn) => lobe::BLINN,
+        }
+    }
+}
+
+/// The linear colour at world point `p` with unit normal `n`, clamped to
+/// [0, 1] per channel.
+pub fn shade(s: &SurfaceParams, lighting: &Lighting, p: Vec3, n: Vec3) -> Vec3 {
+    match s.lobe() {
+        lobe::NONE => shade_lobe::<{ lobe::NONE }>(s, lighting, p, n),
+        lobe::PHONG => shade_lobe::<{ lobe::PHONG }>(s, lighting, p, n),
+        _ => shade_lobe::<{ lobe::BLINN }>(s, lighting, p, n),
+    }
+}
+
+/// [`shade`] with the lobe fixed at compile time. `LOBE` must agree with
+/// `s.lobe()` (the caller picks the instantiation from it).
+#[inline(always)]
+pub(crate) fn shade_lobe<const LOBE: u8>(s: &SurfaceParams, lighting: &Lighting, p: Vec3, n: Vec3) -> Vec3 {
+    let v = if LOBE == lobe::NONE {
+        Vec3::ZERO
+    } else {
+        (lighting.eye - p).normalize_or_zero()
+    };
+    let mut c = s.ambient;
+    for light in &lighting.lights {
+        let (l, color) = match *light {
+            LightF::Directional { l, color } => (l, color),
+            LightF::Point { position, color } => ((position - p).normalize_or_zero(), color),
+        };
+        let ndl = n.dot(l);
+        if ndl <= 0.0 {
+            // Neither diffuse nor specular light from behind the surface.
+            continue;
+        }
+        let mut k = s.diffuse * ndl;
+        if LOBE != lobe::NONE {
+            let cos = if LOBE == lobe::PHONG {
+                (2.0 * ndl * n - l).dot(v)
+            } else {
+                n.dot((l + v).normalize_or_zero())
+            };
+            // max(0, cos)^s, with 0^0 = 1 as the formula says.
+            k += Vec3::splat(s.ks * cos.max(0.0).powf(s.shininess));
+        }
+        c += color * k;
+    }
+    c.clamp(Vec3::ZERO, Vec3::ONE)
+}

@@ -1,0 +1,7 @@
+//! Shading: the CONVENTIONS.md lighting equation and sRGB encoding.
+
+pub(crate) mod equation;
+mod srgb;
+
+pub use equation::{shade, Lighting, SurfaceParams};
+pub use srgb::{decode_srgb8, encode_srgb, encode_srgb8, encode_srgb8_exact};

@@ -1,0 +1,140 @@
+//! sRGB transfer function and a bit-exact 8-bit encoder.
+//!
+//! The exact rule is `round(255 · srgb(clamp(c, 0, 1)))` with the piecewise
+//! sRGB curve evaluated in `f64`. Evaluating `powf` three times per pixel is
+//! a large part of a frame, so [`encode_srgb8`] instead compares against the
+//! 255 decision thresholds: the smallest `f32` that encodes to each level,
+//! found once by bisection over `f32` bit patterns with the exact formula.
+//! The two agree on every `f32` (tests check all thresholds and a dense sweep).
+
+use std::sync::OnceLock;
+
+/// The sRGB transfer function (linear → encoded) for `c` in [0, 1].
+pub fn encode_srgb(c: f64) -> f64 {
+    if c < 0.0031308 {
+        12.92 * c
+    } else {
+        1.055 * c.powf(1.0 / 2.4) - 0.055
+    }
+}
+
+/// The exact 8-bit encoding: clamp to [0, 1] (NaN → 0), apply the curve in
+/// `f64`, round to nearest.
+pub fn encode_srgb8_exact(c: f32) -> u8 {
+    let c = if c.is_nan() { 0.0 } else { c.clamp(0.0, 1.0) };
+    (encode_srgb(c as f64) * 255.0).round() as u8
+}
+
+/// The inverse of the 8-bit encoding at the level's centre: linear value of
+/// an sRGB byte.
+pub fn decode_srgb8(v: u8) -> f64 {
+    let e = v as f64 / 255.0;
+    if e <= 0.04045 {
+        e / 12.92
+    } else {
+        ((e + 0.055) / 1.055).powf(2.4)
+    }
+}
+
+/// `THRESHOLDS[k]` is the smallest non-negative `f32` (as bits) that encodes
+/// to level `k + 1`.
+fn thresholds() -> &'static [u32; 255] {
+    static T: OnceLock<[u32; 255]> = OnceLock::new();
+    T.get_or_init(|| {
+        let mut t = [0u32; 255];
+        for (k, slot) in t.iter_mut().enumerate() {
+            let level = k as u8 + 1;
+            // Non-negative floats order like their bit patterns.
+            let (mut lo, mut hi) = (0u32, 1.0f32.to_bits());
+            while lo < hi {
+                let mid = lo + (hi - lo) / 2;
+                if encode_srgb8_exact(f32::from_bits(mid)) >= level {
+                    hi = mid;
+                } else {
+                    lo = mid + 1;
+                }
+            }
+            *slot = lo;
+        }
+        t
+    })
+}
+
+/// A lookup from the top bits of a float in [0, 1] to the first level it can
+/// have, so that at most a few threshold comparisons remain.
+struct Table {
+    thresholds: [f32; 256],
+    /// Indexed by `bits >> SHIFT`; the lowest level of any float in the bucket.
+    start: Vec<u8>,
+}
+
+const SHIFT: u32 = 15;
+
+fn table() -> &'static Table {
+    static T: OnceLock<Table> = OnceLock::new();
+    T.get_or_init(|| {
+        let th = thresholds();
+        let mut thresholds = [f32::INFINITY; 256];
+        for k in 0..255 {
+            thresholds[k] = f32::from_bits(th[k]);
+        }
+        let buckets = (1.0f32.to_bits() >> SHIFT) as usize + 1;
+        let start = (0..buckets)
+            .map(|b| encode_srgb8_exact(f32::from_bits((b as u32) << SHIFT)))
+            .collect();
+        Table { thresholds, start }
+    })
+}
+
+/// Bit-exact, table-driven equivalent of [`encode_srgb8_exact`].
+#[inline]
+pub fn encode_srgb8(c: f32) -> u8 {
+    let t = table();
+    // NaN, negatives and -0.0 → 0; above 1 → 1.
+    let c = if c > 0.0 { c.min(1.0) } else { 0.0 };
+    let mut level = t.start[(c.to_bits() >> SHIFT) as usize];
+    while c >= t.thresholds[level as usize] {
+        level += 1;
+    }
+    level
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn table_equals_formula_at_every_threshold_and_neighbours() {
+        for &b in thresholds() {
+            for bits in b.saturating_sub(3)..=b + 3 {
+                let c = f32::from_bits(bits);
+                assert_eq!(encode_srgb8(c), encode_srgb8_exact(c), "c = {c:e}");
+            }
+        }
+    }
+
+    #[test]
+    fn table_equals_formula_on_a_dense_sweep() {
+        // Every 61st f32 bit pattern in [0, 1]: about 17 million values.
+        let mut bits = 0u32;
+        while bits <= 1.0f32.to_bits() {
+            let c = f32::from_bits(bits);
+            assert_eq!(encode_srgb8(c), encode_srgb8_exact(c), "c = {c:e}");
+            bits += 61;
+        }
+        for c in [f32::NAN, -1.0, -0.0, 0.0, 1.0, 2.0, f32::INFINITY, f32::NEG_INFINITY] {
+            assert_eq!(encode_srgb8(c), encode_srgb8_exact(c), "c = {c}");
+        }
+    }
+
+    #[test]
+    fn known_values_and_round_trip() {
+        assert_eq!(encode_srgb8_exact(0.0), 0);
+        assert_eq!(encode_srgb8_exact(1.0), 255);
+        // 0.5 linear is 187.5... → 188 in sRGB.
+        assert_eq!(encode_srgb8_exact(0.5), 188);
+        for v in 0..=255u8 {
+            assert_eq!(encode_srgb8_exact(decode_srgb8(v) as f32), v);
+        }
+    }
+}
