@@ -15,7 +15,9 @@ use shadelab::{Cull, Light, Material, Object, Scene, SpecularModel};
 pub fn parse_vec3(s: &str) -> Result<DVec3, String> {
     let parts: Vec<&str> = s.split(',').map(str::trim).collect();
     if parts.len() != 3 {
-        return Err(format!("expected three comma-separated numbers like 1,0.5,-2, got `{s}`"));
+        return Err(format!(
+            "expected three comma-separated numbers like 1,0.5,-2, got `{s}`"
+        ));
     }
     let mut v = [0.0; 3];
     for (slot, p) in v.iter_mut().zip(&parts) {
@@ -30,7 +32,10 @@ pub fn parse_vec3(s: &str) -> Result<DVec3, String> {
 
 /// Parses one finite number.
 pub fn parse_finite(s: &str) -> Result<f64, String> {
-    let x: f64 = s.trim().parse().map_err(|_| format!("`{s}` is not a number"))?;
+    let x: f64 = s
+        .trim()
+        .parse()
+        .map_err(|_| format!("`{s}` is not a number"))?;
     if x.is_finite() {
         Ok(x)
     } else {
@@ -39,15 +44,22 @@ pub fn parse_finite(s: &str) -> Result<f64, String> {
 }
 
 fn parse_size(s: &str) -> Result<u32, String> {
-    let n: u32 = s.trim().parse().map_err(|_| format!("`{s}` is not a whole number of pixels"))?;
+    let n: u32 = s
+        .trim()
+        .parse()
+        .map_err(|_| format!("`{s}` is not a whole number of pixels"))?;
     if n == 0 || n > shadelab::render::MAX_DIMENSION {
-        return Err(format!("must be 1 to {} pixels", shadelab::render::MAX_DIMENSION));
+        return Err(format!(
+            "must be 1 to {} pixels",
+            shadelab::render::MAX_DIMENSION
+        ));
     }
     Ok(n)
 }
 
 fn parse_vertex_normals(s: &str) -> Result<VertexNormals, String> {
-    VertexNormals::parse(s).ok_or_else(|| format!("`{s}` is not one of exact, uniform, area, angle"))
+    VertexNormals::parse(s)
+        .ok_or_else(|| format!("`{s}` is not one of exact, uniform, area, angle"))
 }
 
 fn parse_specular(s: &str) -> Result<SpecularModel, String> {
@@ -154,7 +166,9 @@ impl SceneArgs {
     /// Loads the mesh (after `--vertex-normals`) and its model transform.
     pub fn load_mesh(&self) -> Result<(shadelab::geometry::Mesh, DAffine3)> {
         let spec = MeshSpec::parse(self.mesh_spec())?;
-        let mesh = spec.load()?.with_vertex_normals(self.vertex_normals.unwrap_or_default());
+        let mesh = spec
+            .load()?
+            .with_vertex_normals(self.vertex_normals.unwrap_or_default());
         let scale = self.model_scale.unwrap_or(DVec3::ONE);
         if scale.x * scale.y * scale.z == 0.0 {
             return Err(anyhow!("invalid --model-scale: no component may be 0"));
@@ -174,7 +188,8 @@ impl SceneArgs {
             shininess: self.shininess.map_or(d.shininess, |x| x as f32),
             specular: self.specular.unwrap_or(d.specular),
         };
-        let mut scene = Scene::with_object(Object::new(mesh).with_model(model).with_material(material));
+        let mut scene =
+            Scene::with_object(Object::new(mesh).with_model(model).with_material(material));
         scene.lights = vec![Light::Directional {
             direction: self.light_dir.unwrap_or(DVec3::ONE),
             color: self.light_color.map(v3).unwrap_or(Vec3::ONE),
@@ -202,7 +217,11 @@ pub fn check_output(path: &PathBuf) -> Result<()> {
     let dir = path.parent().filter(|d| !d.as_os_str().is_empty());
     if let Some(d) = dir {
         if !d.is_dir() {
-            return Err(anyhow!("cannot write {}: folder {} does not exist", path.display(), d.display()));
+            return Err(anyhow!(
+                "cannot write {}: folder {} does not exist",
+                path.display(),
+                d.display()
+            ));
         }
     }
     if path.is_dir() {

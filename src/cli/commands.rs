@@ -21,11 +21,39 @@ pub struct Cli {
 #[derive(Debug, Subcommand)]
 pub enum Command {
     /// Render the scene with one shading mode to a PNG.
-    #[command(after_help = "Examples:\n  shadelab render --shading phong -o phong.png\n  shadelab render --mesh sphere:64x32 --model-scale 1.5,1,0.5 --shading exact -o ellipsoid.png\n  shadelab render --mesh bunny.obj --eye 0,0.1,0.25 --target -0.02,0.1,0 --fov 40 --shading gouraud -o bunny.png")]
+    #[command(
+        after_help = "Examples:\n  shadelab render --shading phong -o phong.png\n  shadelab render --mesh sphere:64x32 --model-scale 1.5,1,0.5 --shading exact -o ellipsoid.png\n  shadelab render --mesh bunny.obj --eye 0,0.1,0.25 --target -0.02,0.1,0 --fov 40 --shading gouraud -o bunny.png"
+    )]
     Render(RenderArgs),
     /// Write the mesh (after --model-scale and --vertex-normals) as OBJ with normals.
-    #[command(after_help = "Examples:\n  shadelab mesh --mesh sphere:16x8 -o sphere.obj\n  shadelab mesh --mesh torus:48x24 --model-scale 1,2,1 --vertex-normals angle -o torus.obj")]
+    #[command(
+        after_help = "Examples:\n  shadelab mesh --mesh sphere:16x8 -o sphere.obj\n  shadelab mesh --mesh torus:48x24 --model-scale 1,2,1 --vertex-normals angle -o torus.obj"
+    )]
     Mesh(MeshArgs),
+    /// Time frames of the scene and print one JSON line of timings.
+    #[command(
+        after_help = "A frame is everything from the scene's vertices to a finished RGBA8 framebuffer\n(transform, clip, setup, raster, shade); loading and PNG encoding are outside it.\n\nExamples:\n  shadelab bench --shading phong --mesh sphere:256x128 --width 1920 --height 1080 --threads 2\n  shadelab bench --shading gouraud --frames 100 --warmup 10 --threads 1"
+    )]
+    Bench(BenchArgs),
+}
+
+/// `bench` options.
+#[derive(Debug, Args)]
+pub struct BenchArgs {
+    /// Shading mode: flat, gouraud, phong, exact or reference
+    #[arg(long, default_value = "phong", value_parser = parse_shading)]
+    pub shading: Shading,
+    /// Timed frames
+    #[arg(long, default_value_t = 50, value_parser = clap::value_parser!(u32).range(1..=100000))]
+    pub frames: u32,
+    /// Untimed frames before timing
+    #[arg(long, default_value_t = 5, value_parser = clap::value_parser!(u32).range(0..=100000))]
+    pub warmup: u32,
+    /// Worker threads (0 = one per core)
+    #[arg(long, default_value_t = 1)]
+    pub threads: usize,
+    #[command(flatten)]
+    pub scene: SceneArgs,
 }
 
 /// `render` options.
@@ -55,7 +83,8 @@ pub struct MeshArgs {
 }
 
 fn parse_shading(s: &str) -> Result<Shading, String> {
-    Shading::parse(s).ok_or_else(|| format!("`{s}` is not one of flat, gouraud, phong, exact, reference"))
+    Shading::parse(s)
+        .ok_or_else(|| format!("`{s}` is not one of flat, gouraud, phong, exact, reference"))
 }
 
 /// Runs a parsed command line.
@@ -63,7 +92,58 @@ pub fn run(cli: Cli) -> Result<()> {
     match cli.command {
         Command::Render(a) => render(a),
         Command::Mesh(a) => mesh(a),
+        Command::Bench(a) => bench(a),
     }
+}
+
+fn bench(a: BenchArgs) -> Result<()> {
+    let built = a.scene.build()?;
+    let opts = RenderOptions {
+        width: built.width,
+        height: built.height,
+        shading: a.shading,
+        cull: built.cull,
+        threads: a.threads,
+        ..RenderOptions::default()
+    };
+    let mut renderer = Renderer::new();
+    let mut image = shadelab::Image::new(0, 0);
+    for _ in 0..a.warmup {
+        renderer.render_into(&built.scene, &opts, &mut image)?;
+    }
+    let mut times = Vec::with_capacity(a.frames as usize);
+    for _ in 0..a.frames {
+        let t = std::time::Instant::now();
+        renderer.render_into(&built.scene, &opts, &mut image)?;
+        times.push(t.elapsed().as_secs_f64() * 1e3);
+    }
+    times.sort_by(f64::total_cmp);
+    let n = times.len();
+    let median = if n % 2 == 1 {
+        times[n / 2]
+    } else {
+        0.5 * (times[n / 2 - 1] + times[n / 2])
+    };
+    let triangles: usize = built
+        .scene
+        .objects
+        .iter()
+        .map(|o| o.mesh.triangles().len())
+        .sum();
+    let threads = if a.threads == 0 {
+        std::thread::available_parallelism().map_or(1, |n| n.get())
+    } else {
+        a.threads
+    };
+    println!(
+        "{{\"frame_ms_median\":{median:.4},\"frame_ms_min\":{:.4},\"frames\":{n},\"triangles\":{triangles},\"width\":{},\"height\":{},\"shading\":\"{}\",\"threads\":{threads}}}",
+        times[0], built.width, built.height, a.shading
+    );
+    eprintln!(
+        "{}: {triangles} triangles at {}x{}, {} thread(s): median {median:.2} ms, min {:.2} ms over {n} frames ({} pixels shaded)",
+        a.shading, built.width, built.height, threads, times[0], renderer.stats().pixels_shaded
+    );
+    Ok(())
 }
 
 fn render(a: RenderArgs) -> Result<()> {
