@@ -47,8 +47,13 @@ pub fn uv_sphere(segments: u32, rings: u32) -> Result<Mesh> {
         }
     }
     let normals = positions.clone();
-    Ok(Mesh::new(format!("sphere:{segments}x{rings}"), positions, normals, triangles)?
-        .with_surface(Surface::Sphere))
+    Ok(Mesh::new(
+        format!("sphere:{segments}x{rings}"),
+        positions,
+        normals,
+        triangles,
+    )?
+    .with_surface(Surface::Sphere))
 }
 
 /// The icosphere `icosphere:L`: an icosahedron whose faces are split in
@@ -115,7 +120,10 @@ pub fn icosphere(levels: u32) -> Result<Mesh> {
     }
     let positions: Vec<Vec3> = pts.iter().map(|p| p.as_vec3()).collect();
     let normals = positions.clone();
-    Ok(Mesh::new(format!("icosphere:{levels}"), positions, normals, tris)?.with_surface(Surface::Sphere))
+    Ok(
+        Mesh::new(format!("icosphere:{levels}"), positions, normals, tris)?
+            .with_surface(Surface::Sphere),
+    )
 }
 
 /// Major radius of the built-in torus.
@@ -149,12 +157,16 @@ pub fn torus(segments: u32, rings: u32) -> Result<Mesh> {
             triangles.push([a, c, d]);
         }
     }
-    Ok(Mesh::new(format!("torus:{segments}x{rings}"), positions, normals, triangles)?.with_surface(
-        Surface::Torus {
-            major: TORUS_MAJOR,
-            minor: TORUS_MINOR,
-        },
-    ))
+    Ok(Mesh::new(
+        format!("torus:{segments}x{rings}"),
+        positions,
+        normals,
+        triangles,
+    )?
+    .with_surface(Surface::Torus {
+        major: TORUS_MAJOR,
+        minor: TORUS_MINOR,
+    }))
 }
 
 /// The cube `[−1, 1]³`: 24 vertices (each face its own four, with the face
@@ -193,8 +205,10 @@ pub fn plane() -> Result<Mesh> {
         Vec3::new(1.0, 0.0, -1.0),
     ];
     let normals = vec![Vec3::Y; 4];
-    Ok(Mesh::new("plane", positions, normals, vec![[0, 1, 2], [0, 2, 3]])?
-        .with_surface(Surface::Plane { half_extent: 1.0 }))
+    Ok(
+        Mesh::new("plane", positions, normals, vec![[0, 1, 2], [0, 2, 3]])?
+            .with_surface(Surface::Plane { half_extent: 1.0 }),
+    )
 }
 
 #[cfg(test)]
@@ -210,7 +224,11 @@ mod tests {
             let f = face_normal(p[t[0] as usize], p[t[1] as usize], p[t[2] as usize])
                 .unwrap_or_else(|| panic!("{}: degenerate triangle {t:?}", mesh.name()));
             for &i in t {
-                assert!(f.dot(n[i as usize]) > 0.0, "{}: face {t:?} winds inward", mesh.name());
+                assert!(
+                    f.dot(n[i as usize]) > 0.0,
+                    "{}: face {t:?} winds inward",
+                    mesh.name()
+                );
             }
         }
         for v in n {
@@ -244,7 +262,12 @@ mod tests {
 
     #[test]
     fn builtin_vertices_lie_on_their_surfaces() {
-        for m in [uv_sphere(12, 6).unwrap(), icosphere(1).unwrap(), torus(12, 8).unwrap(), plane().unwrap()] {
+        for m in [
+            uv_sphere(12, 6).unwrap(),
+            icosphere(1).unwrap(),
+            torus(12, 8).unwrap(),
+            plane().unwrap(),
+        ] {
             let s = m.surface().unwrap();
             for (p, n) in m.positions().iter().zip(m.normals()) {
                 let p = p.as_dvec3();

@@ -51,7 +51,9 @@ impl Mesh {
             return Err(Error::Mesh(format!("{name}: too many vertices")));
         }
         if let Some(i) = positions.iter().position(|p| !p.is_finite()) {
-            return Err(Error::Mesh(format!("{name}: vertex {i} has a non-finite position")));
+            return Err(Error::Mesh(format!(
+                "{name}: vertex {i} has a non-finite position"
+            )));
         }
         let n = positions.len() as u32;
         if let Some((t, _)) = triangles
@@ -67,7 +69,9 @@ impl Mesh {
         for (i, nrm) in normals.iter_mut().enumerate() {
             let len = nrm.length();
             if !len.is_finite() || len < 1e-20 {
-                return Err(Error::Mesh(format!("{name}: vertex {i} has a zero or non-finite normal")));
+                return Err(Error::Mesh(format!(
+                    "{name}: vertex {i} has a zero or non-finite normal"
+                )));
             }
             *nrm /= len;
         }

@@ -96,7 +96,11 @@ pub(crate) fn estimate_vertex_normals(
         .iter()
         .map(|&s| {
             let sum = sums[s];
-            let fallback = if largest[s].0 > 0.0 { largest[s].1 } else { DVec3::Z };
+            let fallback = if largest[s].0 > 0.0 {
+                largest[s].1
+            } else {
+                DVec3::Z
+            };
             // A sum much shorter than one face's unit normal has cancelled:
             // its direction is noise.
             if sum.length() > 1e-6 {
@@ -124,7 +128,11 @@ mod tests {
         // Two coincident triangles with opposite windings: the sum is zero.
         let p = vec![Vec3::ZERO, Vec3::X, Vec3::Y];
         let t = vec![[0, 1, 2], [0, 2, 1]];
-        for w in [VertexNormals::Uniform, VertexNormals::Area, VertexNormals::Angle] {
+        for w in [
+            VertexNormals::Uniform,
+            VertexNormals::Area,
+            VertexNormals::Angle,
+        ] {
             let n = estimate_vertex_normals(&p, &t, w);
             for v in n {
                 assert!(v.is_finite() && (v.length() - 1.0).abs() < 1e-6);

@@ -53,9 +53,12 @@ fn parse_count(spec: &str, s: &str, what: &str) -> Result<u32> {
 }
 
 fn parse_pair(spec: &str, args: &str, what: (&str, &str)) -> Result<(u32, u32)> {
-    let (a, b) = args
-        .split_once('x')
-        .ok_or_else(|| spec_err(spec, format!("expected {}x{} (two whole numbers)", what.0, what.1)))?;
+    let (a, b) = args.split_once('x').ok_or_else(|| {
+        spec_err(
+            spec,
+            format!("expected {}x{} (two whole numbers)", what.0, what.1),
+        )
+    })?;
     Ok((parse_count(spec, a, what.0)?, parse_count(spec, b, what.1)?))
 }
 
@@ -81,7 +84,10 @@ impl MeshSpec {
             ("sphere", Some(a)) => {
                 let (segments, rings) = parse_pair(spec, a, ("segments", "rings"))?;
                 if segments < 3 || rings < 2 {
-                    return Err(spec_err(spec, "a UV sphere needs at least 3 segments and 2 rings"));
+                    return Err(spec_err(
+                        spec,
+                        "a UV sphere needs at least 3 segments and 2 rings",
+                    ));
                 }
                 too_many(2 * segments as u64 * (rings as u64 - 1))?;
                 Ok(MeshSpec::Sphere { segments, rings })
@@ -89,7 +95,10 @@ impl MeshSpec {
             ("torus", Some(a)) => {
                 let (segments, rings) = parse_pair(spec, a, ("segments", "rings"))?;
                 if segments < 3 || rings < 3 {
-                    return Err(spec_err(spec, "a torus needs at least 3 segments and 3 rings"));
+                    return Err(spec_err(
+                        spec,
+                        "a torus needs at least 3 segments and 3 rings",
+                    ));
                 }
                 too_many(2 * segments as u64 * rings as u64)?;
                 Ok(MeshSpec::Torus { segments, rings })
@@ -103,9 +112,14 @@ impl MeshSpec {
             }
             ("cube", None) => Ok(MeshSpec::Cube),
             ("plane", None) => Ok(MeshSpec::Plane),
-            ("sphere" | "torus", None) => Err(spec_err(spec, format!("expected {name}:SxR, e.g. {name}:32x16"))),
+            ("sphere" | "torus", None) => Err(spec_err(
+                spec,
+                format!("expected {name}:SxR, e.g. {name}:32x16"),
+            )),
             ("icosphere", None) => Err(spec_err(spec, "expected icosphere:L, e.g. icosphere:3")),
-            ("cube" | "plane", Some(_)) => Err(spec_err(spec, format!("`{name}` takes no parameters"))),
+            ("cube" | "plane", Some(_)) => {
+                Err(spec_err(spec, format!("`{name}` takes no parameters")))
+            }
             _ if spec.is_empty() => Err(spec_err(spec, "empty mesh spec")),
             _ => Ok(MeshSpec::Obj(PathBuf::from(spec))),
         }
@@ -150,12 +164,37 @@ mod tests {
 
     #[test]
     fn parses_and_rejects() {
-        assert_eq!(MeshSpec::parse("sphere:16x8").unwrap(), MeshSpec::Sphere { segments: 16, rings: 8 });
-        assert_eq!(MeshSpec::parse("sphere:16x8").unwrap().to_string(), "sphere:16x8");
-        for bad in ["sphere:0x0", "sphere:2x1", "sphere:3x1", "sphere", "sphere:16", "sphere:ax8", "sphere:-3x4",
-            "torus:2x8", "icosphere:11", "icosphere:x", "cube:3", "sphere:100000x100000", ""] {
+        assert_eq!(
+            MeshSpec::parse("sphere:16x8").unwrap(),
+            MeshSpec::Sphere {
+                segments: 16,
+                rings: 8
+            }
+        );
+        assert_eq!(
+            MeshSpec::parse("sphere:16x8").unwrap().to_string(),
+            "sphere:16x8"
+        );
+        for bad in [
+            "sphere:0x0",
+            "sphere:2x1",
+            "sphere:3x1",
+            "sphere",
+            "sphere:16",
+            "sphere:ax8",
+            "sphere:-3x4",
+            "torus:2x8",
+            "icosphere:11",
+            "icosphere:x",
+            "cube:3",
+            "sphere:100000x100000",
+            "",
+        ] {
             assert!(MeshSpec::parse(bad).is_err(), "{bad} accepted");
         }
-        assert_eq!(MeshSpec::parse("bunny.obj").unwrap(), MeshSpec::Obj("bunny.obj".into()));
+        assert_eq!(
+            MeshSpec::parse("bunny.obj").unwrap(),
+            MeshSpec::Obj("bunny.obj".into())
+        );
     }
 }

@@ -157,7 +157,10 @@ mod tests {
 
     #[test]
     fn torus_hit_matches_closed_form_on_the_axis_plane() {
-        let s = Surface::Torus { major: 1.0, minor: 0.25 };
+        let s = Surface::Torus {
+            major: 1.0,
+            minor: 0.25,
+        };
         // A ray along -z in the plane x = 0 hits the outer tube at z = 1.25.
         let t = s
             .intersect(DVec3::new(0.0, 0.0, 3.0), DVec3::new(0.0, 0.0, -1.0), 0.0)
@@ -171,7 +174,10 @@ mod tests {
 
     #[test]
     fn gradients_are_normals() {
-        let s = Surface::Torus { major: 1.0, minor: 0.25 };
+        let s = Surface::Torus {
+            major: 1.0,
+            minor: 0.25,
+        };
         let p = DVec3::new(1.25, 0.0, 0.0);
         assert!((s.normal(p) - DVec3::X).length() < 1e-12);
         assert!((Surface::Sphere.normal(DVec3::new(0.0, 2.0, 0.0)) - DVec3::Y).length() < 1e-12);

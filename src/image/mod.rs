@@ -25,7 +25,11 @@ impl Image {
 
     /// Wraps RGBA8 data; `None` if the length does not match.
     pub fn from_rgba(width: u32, height: u32, data: Vec<u8>) -> Option<Self> {
-        (data.len() == width as usize * height as usize * 4).then_some(Image { width, height, data })
+        (data.len() == width as usize * height as usize * 4).then_some(Image {
+            width,
+            height,
+            data,
+        })
     }
 
     /// Width in pixels.
@@ -51,9 +55,19 @@ impl Image {
     /// The pixel at column `x`, row `y` (row 0 is the top). Panics if out of
     /// range, like slice indexing.
     pub fn pixel(&self, x: u32, y: u32) -> [u8; 4] {
-        assert!(x < self.width && y < self.height, "pixel ({x}, {y}) outside {}x{}", self.width, self.height);
+        assert!(
+            x < self.width && y < self.height,
+            "pixel ({x}, {y}) outside {}x{}",
+            self.width,
+            self.height
+        );
         let i = (y as usize * self.width as usize + x as usize) * 4;
-        [self.data[i], self.data[i + 1], self.data[i + 2], self.data[i + 3]]
+        [
+            self.data[i],
+            self.data[i + 1],
+            self.data[i + 2],
+            self.data[i + 3],
+        ]
     }
 
     /// Resizes (contents unspecified afterwards); reuses the allocation.
@@ -67,11 +81,17 @@ impl Image {
     pub fn to_png(&self) -> Result<Vec<u8>> {
         let mut out = Vec::new();
         let enc = image::codecs::png::PngEncoder::new(&mut out);
-        image::ImageEncoder::write_image(enc, &self.data, self.width, self.height, image::ExtendedColorType::Rgba8)
-            .map_err(|e| Error::Encode {
-                path: "<memory>".into(),
-                reason: e.to_string(),
-            })?;
+        image::ImageEncoder::write_image(
+            enc,
+            &self.data,
+            self.width,
+            self.height,
+            image::ExtendedColorType::Rgba8,
+        )
+        .map_err(|e| Error::Encode {
+            path: "<memory>".into(),
+            reason: e.to_string(),
+        })?;
         Ok(out)
     }
 
@@ -101,9 +121,16 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
         _ => std::path::PathBuf::from("."),
     };
     let name = path.file_name().ok_or_else(|| {
-        io(std::io::Error::new(std::io::ErrorKind::InvalidInput, "not a file name"))
+        io(std::io::Error::new(
+            std::io::ErrorKind::InvalidInput,
+            "not a file name",
+        ))
     })?;
-    let tmp = dir.join(format!(".{}.tmp{}", name.to_string_lossy(), std::process::id()));
+    let tmp = dir.join(format!(
+        ".{}.tmp{}",
+        name.to_string_lossy(),
+        std::process::id()
+    ));
     let result = (|| {
         let mut f = std::fs::File::create(&tmp)?;
         f.write_all(bytes)?;

@@ -89,7 +89,11 @@ impl Clipper {
         let d = self.distances(c);
         (if d[0] < 0.0 { NEAR } else { 0 })
             | (if d[1] < 0.0 { FAR } else { 0 })
-            | (if d[2..].iter().any(|&x| x < 0.0) { GUARD } else { 0 })
+            | (if d[2..].iter().any(|&x| x < 0.0) {
+                GUARD
+            } else {
+                0
+            })
     }
 
     /// Bits for the six frustum planes, for trivial rejection.
@@ -164,7 +168,11 @@ mod tests {
     #[test]
     fn near_plane_cut_keeps_varyings_linear() {
         let c = Clipper::new(100, 100);
-        let tri = [v(0.0, 0.0, 0.5, 1.0), v(0.5, 0.0, -3.0, -1.0), v(0.0, 0.5, 0.5, 1.0)];
+        let tri = [
+            v(0.0, 0.0, 0.5, 1.0),
+            v(0.5, 0.0, -3.0, -1.0),
+            v(0.0, 0.5, 0.5, 1.0),
+        ];
         let mut out = [Vert::default(); 9];
         let ClipResult::Polygon(n) = c.clip([&tri[0], &tri[1], &tri[2]], &mut out) else {
             panic!("expected a clipped polygon");
@@ -181,11 +189,32 @@ mod tests {
     fn rejects_and_accepts() {
         let c = Clipper::new(100, 100);
         let mut out = [Vert::default(); 9];
-        let inside = [v(0.0, 0.0, 0.0, 1.0), v(0.5, 0.0, 0.0, 1.0), v(0.0, 0.5, 0.0, 1.0)];
-        assert!(matches!(c.clip([&inside[0], &inside[1], &inside[2]], &mut out), ClipResult::Inside));
-        let right = [v(2.0, 0.0, 0.0, 1.0), v(3.0, 0.0, 0.0, 1.0), v(2.0, 0.5, 0.0, 1.0)];
-        assert!(matches!(c.clip([&right[0], &right[1], &right[2]], &mut out), ClipResult::Rejected));
-        let behind = [v(0.0, 0.0, -2.0, -1.0), v(0.5, 0.0, -2.0, -1.0), v(0.0, 0.5, -2.0, -1.0)];
-        assert!(matches!(c.clip([&behind[0], &behind[1], &behind[2]], &mut out), ClipResult::Rejected));
+        let inside = [
+            v(0.0, 0.0, 0.0, 1.0),
+            v(0.5, 0.0, 0.0, 1.0),
+            v(0.0, 0.5, 0.0, 1.0),
+        ];
+        assert!(matches!(
+            c.clip([&inside[0], &inside[1], &inside[2]], &mut out),
+            ClipResult::Inside
+        ));
+        let right = [
+            v(2.0, 0.0, 0.0, 1.0),
+            v(3.0, 0.0, 0.0, 1.0),
+            v(2.0, 0.5, 0.0, 1.0),
+        ];
+        assert!(matches!(
+            c.clip([&right[0], &right[1], &right[2]], &mut out),
+            ClipResult::Rejected
+        ));
+        let behind = [
+            v(0.0, 0.0, -2.0, -1.0),
+            v(0.5, 0.0, -2.0, -1.0),
+            v(0.0, 0.5, -2.0, -1.0),
+        ];
+        assert!(matches!(
+            c.clip([&behind[0], &behind[1], &behind[2]], &mut out),
+            ClipResult::Rejected
+        ));
     }
 }

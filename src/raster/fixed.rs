@@ -20,5 +20,8 @@ pub fn to_fixed(v: Vec2) -> Option<I64Vec2> {
     if !(v.x.abs() <= GUARD_PX * 1.01 && v.y.abs() <= GUARD_PX * 1.01) {
         return None;
     }
-    Some(I64Vec2::new((v.x * s).round() as i64, (v.y * s).round() as i64))
+    Some(I64Vec2::new(
+        (v.x * s).round() as i64,
+        (v.y * s).round() as i64,
+    ))
 }

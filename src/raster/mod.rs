@@ -22,7 +22,12 @@ use glam::Vec2;
 /// [`SUBPIXEL_BITS`] bits. Both windings are drawn; zero-area triangles and
 /// vertices outside ±2¹⁵ pixels are skipped. Under these rules a pixel
 /// centre on an edge shared by two triangles belongs to exactly one of them.
-pub fn rasterize(width: u32, height: u32, triangles: &[[Vec2; 3]], mut cover: impl FnMut(usize, u32, u32)) {
+pub fn rasterize(
+    width: u32,
+    height: u32,
+    triangles: &[[Vec2; 3]],
+    mut cover: impl FnMut(usize, u32, u32),
+) {
     for (t, tri) in triangles.iter().enumerate() {
         let Some(fx) = tri.iter().map(|v| to_fixed(*v)).collect::<Option<Vec<_>>>() else {
             continue;

@@ -90,7 +90,11 @@ impl Setup {
             return None;
         }
         // With y down a positive cross product is clockwise on screen.
-        let winding = if cross > 0 { Winding::Clockwise } else { Winding::CounterClockwise };
+        let winding = if cross > 0 {
+            Winding::Clockwise
+        } else {
+            Winding::CounterClockwise
+        };
         let swapped = cross < 0;
         let v = if swapped { [v[0], v[2], v[1]] } else { v };
         let half = SUBPIXEL_ONE / 2;
@@ -108,7 +112,11 @@ impl Setup {
         if bbox[0] > bbox[2] || bbox[1] > bbox[3] {
             return None;
         }
-        let edges = [Edge::new(v[1], v[2]), Edge::new(v[2], v[0]), Edge::new(v[0], v[1])];
+        let edges = [
+            Edge::new(v[1], v[2]),
+            Edge::new(v[2], v[0]),
+            Edge::new(v[0], v[1]),
+        ];
         Some((
             Setup {
                 edges,
@@ -181,7 +189,11 @@ mod tests {
     #[test]
     fn spans_match_per_pixel_edge_tests() {
         let o = SUBPIXEL_ONE;
-        let tri = [I64Vec2::new(3 * o + 17, o), I64Vec2::new(40 * o, 9 * o + 128), I64Vec2::new(o / 2, 30 * o)];
+        let tri = [
+            I64Vec2::new(3 * o + 17, o),
+            I64Vec2::new(40 * o, 9 * o + 128),
+            I64Vec2::new(o / 2, 30 * o),
+        ];
         let (s, _) = Setup::new(tri, 64, 64).unwrap();
         for y in 0..64 {
             let brute: Vec<i32> = (0..64)
@@ -190,7 +202,10 @@ mod tests {
                     (0..3).all(|i| e[i] >= s.edges[i].bias)
                 })
                 .collect();
-            let span: Vec<i32> = s.span(y).map(|(a, b)| (a..=b).collect()).unwrap_or_default();
+            let span: Vec<i32> = s
+                .span(y)
+                .map(|(a, b)| (a..=b).collect())
+                .unwrap_or_default();
             assert_eq!(brute, span, "row {y}");
         }
     }

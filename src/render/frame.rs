@@ -126,9 +126,20 @@ impl FrameBuffers {
 
     /// Sets up one (sub)triangle from vertex indices and bins it.
     #[allow(clippy::too_many_arguments)]
-    fn push_tri(&mut self, v: [u32; 3], object: u32, face: u32, mirrored: bool, cull: Cull, width: u32, height: u32) {
+    fn push_tri(
+        &mut self,
+        v: [u32; 3],
+        object: u32,
+        face: u32,
+        mirrored: bool,
+        cull: Cull,
+        width: u32,
+        height: u32,
+    ) {
         let s = v.map(|i| self.screen[i as usize]);
-        let Some((setup, winding)) = Setup::new([s[0].fixed, s[1].fixed, s[2].fixed], width, height) else {
+        let Some((setup, winding)) =
+            Setup::new([s[0].fixed, s[1].fixed, s[2].fixed], width, height)
+        else {
             return;
         };
         let front = (winding == Winding::CounterClockwise) != mirrored;
@@ -143,7 +154,10 @@ impl FrameBuffers {
         // Depth plane from the snapped positions, in f64.
         let one = crate::raster::SUBPIXEL_ONE as f64;
         let p = s.map(|q| (q.fixed.x as f64 / one, q.fixed.y as f64 / one, q.z as f64));
-        let (d1, d2) = ((p[1].0 - p[0].0, p[1].1 - p[0].1, p[1].2 - p[0].2), (p[2].0 - p[0].0, p[2].1 - p[0].1, p[2].2 - p[0].2));
+        let (d1, d2) = (
+            (p[1].0 - p[0].0, p[1].1 - p[0].1, p[1].2 - p[0].2),
+            (p[2].0 - p[0].0, p[2].1 - p[0].1, p[2].2 - p[0].2),
+        );
         let det = d1.0 * d2.1 - d2.0 * d1.1;
         let zx = (d1.2 * d2.1 - d2.2 * d1.1) / det;
         let zy = (d2.2 * d1.0 - d1.2 * d2.0) / det;
@@ -160,7 +174,10 @@ impl FrameBuffers {
             object,
             face,
         };
-        let (b0, b1) = (tri.setup.bbox[1] as usize / BAND_ROWS, tri.setup.bbox[3] as usize / BAND_ROWS);
+        let (b0, b1) = (
+            tri.setup.bbox[1] as usize / BAND_ROWS,
+            tri.setup.bbox[3] as usize / BAND_ROWS,
+        );
         for bin in &mut self.bins[b0..=b1] {
             bin.push(id);
         }
@@ -275,9 +292,17 @@ pub(crate) fn draw<M: Mode>(
         lighting: &lighting,
         width: width as usize,
         height: height as usize,
-        background: [encode_srgb8(bg.x), encode_srgb8(bg.y), encode_srgb8(bg.z), 255],
+        background: [
+            encode_srgb8(bg.x),
+            encode_srgb8(bg.y),
+            encode_srgb8(bg.z),
+            255,
+        ],
     };
-    let shared_lobe = objects.first().map(|o| o.lobe).filter(|l| objects.iter().all(|o| o.lobe == *l));
+    let shared_lobe = objects
+        .first()
+        .map(|o| o.lobe)
+        .filter(|l| objects.iter().all(|o| o.lobe == *l));
     let shaded = std::sync::atomic::AtomicUsize::new(0);
     let make = || Scratch {
         depth: vec![0.0; BAND_ROWS * width as usize],
@@ -327,7 +352,11 @@ fn band<M: Mode, const LOBE: u8>(ctx: &Ctx, b: usize, rows: &mut [u8], s: &mut S
         });
     }
     let mut shaded = 0;
-    for (r, (out_row, id_row)) in rows.chunks_exact_mut(4 * w).zip(ids.chunks_exact(w)).enumerate() {
+    for (r, (out_row, id_row)) in rows
+        .chunks_exact_mut(4 * w)
+        .zip(ids.chunks_exact(w))
+        .enumerate()
+    {
         let y = y0 + r as i32;
         for (x, (px, &id)) in out_row.chunks_exact_mut(4).zip(id_row).enumerate() {
             if id == NONE {
@@ -348,7 +377,11 @@ fn shade_pixel<M: Mode, const LOBE: u8>(ctx: &Ctx, tri: &Tri, x: i32, y: i32) ->
     let e = tri.setup.edge_values(x, y);
     // Screen barycentrics are e_i / area; the area cancels in the
     // perspective normalization.
-    let q = [e[0] as f32 * tri.inv_w[0], e[1] as f32 * tri.inv_w[1], e[2] as f32 * tri.inv_w[2]];
+    let q = [
+        e[0] as f32 * tri.inv_w[0],
+        e[1] as f32 * tri.inv_w[1],
+        e[2] as f32 * tri.inv_w[2],
+    ];
     let inv = 1.0 / (q[0] + q[1] + q[2]);
     let bary = q.map(|qi| qi * inv);
     let [a, b, c] = tri.v.map(|i| &ctx.verts[i as usize].var);
@@ -357,7 +390,11 @@ fn shade_pixel<M: Mode, const LOBE: u8>(ctx: &Ctx, tri: &Tri, x: i32, y: i32) ->
         var[k] = bary[0] * a[k] + bary[1] * b[k] + bary[2] * c[k];
     }
     let o = &ctx.objects[tri.object as usize];
-    let face = if M::NEEDS_FACE { ctx.faces[tri.face as usize] } else { Vec3::ZERO };
+    let face = if M::NEEDS_FACE {
+        ctx.faces[tri.face as usize]
+    } else {
+        Vec3::ZERO
+    };
     if LOBE == MIXED {
         fragment_dyn::<M>(ctx.lighting, o, &var, face)
     } else {

@@ -130,7 +130,13 @@ impl RenderOptions {
     /// Checks the size limits and the sample count.
     pub fn validate(&self) -> Result<()> {
         let (w, h) = (self.width, self.height);
-        let size_err = |reason: String| Err(Error::ImageSize { width: w, height: h, reason });
+        let size_err = |reason: String| {
+            Err(Error::ImageSize {
+                width: w,
+                height: h,
+                reason,
+            })
+        };
         if w == 0 || h == 0 {
             return size_err("width and height must be at least 1".into());
         }
@@ -141,7 +147,10 @@ impl RenderOptions {
             return size_err(format!("images are limited to {MAX_PIXELS} pixels"));
         }
         if !(1..=16).contains(&self.reference_samples) {
-            return Err(Error::value("reference samples", "must be 1 to 16 per axis"));
+            return Err(Error::value(
+                "reference samples",
+                "must be 1 to 16 per axis",
+            ));
         }
         Ok(())
     }
@@ -157,7 +166,9 @@ pub struct Renderer {
 
 impl fmt::Debug for Renderer {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.debug_struct("Renderer").field("stats", &self.stats).finish()
+        f.debug_struct("Renderer")
+            .field("stats", &self.stats)
+            .finish()
     }
 }
 
@@ -175,7 +186,12 @@ impl Renderer {
     }
 
     /// Renders a frame into `image`, resizing it and reusing its memory.
-    pub fn render_into(&mut self, scene: &Scene, opts: &RenderOptions, image: &mut Image) -> Result<()> {
+    pub fn render_into(
+        &mut self,
+        scene: &Scene,
+        opts: &RenderOptions,
+        image: &mut Image,
+    ) -> Result<()> {
         opts.validate()?;
         scene.validate()?;
         if opts.shading.needs_surface() {

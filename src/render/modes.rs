@@ -55,11 +55,18 @@ pub(crate) trait Mode: Sync {
 
     /// Varyings of a vertex from its world position, unit world normal
     /// (zero when `NEEDS_NORMAL` is false) and object-space position.
-    fn vertex(l: &Lighting, o: &ObjectUniforms, world: Vec3, normal: Vec3, object: Vec3) -> Varyings;
+    fn vertex(
+        l: &Lighting,
+        o: &ObjectUniforms,
+        world: Vec3,
+        normal: Vec3,
+        object: Vec3,
+    ) -> Varyings;
 
     /// Linear colour of a pixel, clamped, from interpolated varyings. `LOBE`
     /// agrees with `o.lobe`.
-    fn fragment<const LOBE: u8>(l: &Lighting, o: &ObjectUniforms, v: &Varyings, face: Vec3) -> Vec3;
+    fn fragment<const LOBE: u8>(l: &Lighting, o: &ObjectUniforms, v: &Varyings, face: Vec3)
+        -> Vec3;
 }
 
 #[inline(always)]
@@ -89,7 +96,12 @@ impl Mode for Flat {
         pack(world, Vec3::ZERO)
     }
     #[inline(always)]
-    fn fragment<const LOBE: u8>(l: &Lighting, o: &ObjectUniforms, v: &Varyings, face: Vec3) -> Vec3 {
+    fn fragment<const LOBE: u8>(
+        l: &Lighting,
+        o: &ObjectUniforms,
+        v: &Varyings,
+        face: Vec3,
+    ) -> Vec3 {
         shade_lobe::<LOBE>(&o.params, l, v3(v, 0), face)
     }
 }
@@ -146,7 +158,12 @@ impl Mode for Exact {
 /// Runs a fragment with the lobe chosen at run time, for bands whose
 /// objects do not share one lobe.
 #[inline(always)]
-pub(crate) fn fragment_dyn<M: Mode>(l: &Lighting, o: &ObjectUniforms, v: &Varyings, face: Vec3) -> Vec3 {
+pub(crate) fn fragment_dyn<M: Mode>(
+    l: &Lighting,
+    o: &ObjectUniforms,
+    v: &Varyings,
+    face: Vec3,
+) -> Vec3 {
     match o.lobe {
         lobe::NONE => M::fragment::<{ lobe::NONE }>(l, o, v, face),
         lobe::PHONG => M::fragment::<{ lobe::PHONG }>(l, o, v, face),

@@ -131,7 +131,8 @@ pub(crate) fn draw(scene: &Scene, opts: &RenderOptions, rgba: &mut [u8]) -> Resu
                         sum += match caster.cast(fx, fy) {
                             Some(hit) => {
                                 let params = &caster.targets[hit.object].params;
-                                shade(params, &lighting, hit.point.as_vec3(), hit.normal.as_vec3()).as_dvec3()
+                                shade(params, &lighting, hit.point.as_vec3(), hit.normal.as_vec3())
+                                    .as_dvec3()
                             }
                             None => bg,
                         };
@@ -143,6 +144,13 @@ pub(crate) fn draw(scene: &Scene, opts: &RenderOptions, rgba: &mut [u8]) -> Resu
         }
     };
     let mut scratch: Vec<()> = Vec::new();
-    for_each_band(rgba, w, thread_count(opts.threads), &mut scratch, || (), work);
+    for_each_band(
+        rgba,
+        w,
+        thread_count(opts.threads),
+        &mut scratch,
+        || (),
+        work,
+    );
     Ok(())
 }

@@ -45,12 +45,18 @@ impl Light {
     pub fn validate(&self) -> Result<()> {
         let c = self.color();
         if !c.is_finite() || c.min_element() < 0.0 {
-            return Err(Error::value("light color", "components must be finite and ≥ 0"));
+            return Err(Error::value(
+                "light color",
+                "components must be finite and ≥ 0",
+            ));
         }
         match *self {
             Light::Directional { direction, .. } => {
                 if !direction.is_finite() || direction.length() == 0.0 {
-                    return Err(Error::value("light direction", "must be finite and non-zero"));
+                    return Err(Error::value(
+                        "light direction",
+                        "must be finite and non-zero",
+                    ));
                 }
             }
             Light::Point { position, .. } => {

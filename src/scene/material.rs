@@ -60,7 +60,10 @@ impl Default for Material {
 impl Material {
     /// Checks every coefficient is finite and in range.
     pub fn validate(&self) -> Result<()> {
-        if !self.albedo.is_finite() || self.albedo.min_element() < 0.0 || self.albedo.max_element() > 1.0 {
+        if !self.albedo.is_finite()
+            || self.albedo.min_element() < 0.0
+            || self.albedo.max_element() > 1.0
+        {
             return Err(Error::value("albedo", "components must be in [0, 1]"));
         }
         for (name, v) in [

@@ -42,7 +42,12 @@ impl Object {
     }
 
     /// Sets the model transform to `translate · rotate · scale`.
-    pub fn with_trs(mut self, translate: glam::DVec3, rotate: glam::DQuat, scale: glam::DVec3) -> Self {
+    pub fn with_trs(
+        mut self,
+        translate: glam::DVec3,
+        rotate: glam::DQuat,
+        scale: glam::DVec3,
+    ) -> Self {
         self.model = DAffine3::from_scale_rotation_translation(scale, rotate, translate);
         self
     }

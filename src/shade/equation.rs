@@ -107,7 +107,12 @@ pub fn shade(s: &SurfaceParams, lighting: &Lighting, p: Vec3, n: Vec3) -> Vec3 {
 /// [`shade`] with the lobe fixed at compile time. `LOBE` must agree with
 /// `s.lobe()` (the caller picks the instantiation from it).
 #[inline(always)]
-pub(crate) fn shade_lobe<const LOBE: u8>(s: &SurfaceParams, lighting: &Lighting, p: Vec3, n: Vec3) -> Vec3 {
+pub(crate) fn shade_lobe<const LOBE: u8>(
+    s: &SurfaceParams,
+    lighting: &Lighting,
+    p: Vec3,
+    n: Vec3,
+) -> Vec3 {
     let v = if LOBE == lobe::NONE {
         Vec3::ZERO
     } else {

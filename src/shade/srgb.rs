@@ -122,7 +122,16 @@ mod tests {
             assert_eq!(encode_srgb8(c), encode_srgb8_exact(c), "c = {c:e}");
             bits += 61;
         }
-        for c in [f32::NAN, -1.0, -0.0, 0.0, 1.0, 2.0, f32::INFINITY, f32::NEG_INFINITY] {
+        for c in [
+            f32::NAN,
+            -1.0,
+            -0.0,
+            0.0,
+            1.0,
+            2.0,
+            f32::INFINITY,
+            f32::NEG_INFINITY,
+        ] {
             assert_eq!(encode_srgb8(c), encode_srgb8_exact(c), "c = {c}");
         }
     }
