@@ -562,14 +562,18 @@ fn bad_face_indices_name_the_line() {
 }
 
 #[test]
-fn zero_length_normals_are_errors_only_when_used() {
+fn zero_length_normals_are_replaced_by_computed_ones() {
     let tri = "v 0 0 0\nv 1 0 0\nv 0 1 0\n";
-    assert_error_at(
+    let mesh = load(
         "zero-vn",
         &format!("{tri}vn 0 0 1\nvn 0 -0 0\nf 1//1 2//2 3//1\n"),
-        5,
-        "normal has zero length (used by the face on line 6)",
     );
+    assert_valid(&mesh, "zero-vn");
+    // The corner with the zero normal gets the face's normal, +z.
+    assert!(mesh
+        .normals()
+        .iter()
+        .all(|n| (*n - glam::Vec3::Z).length() < 1e-6));
     let mesh = load("unused-zero-vn", &format!("{tri}vn 0 0 0\nf 1 2 3\n"));
     assert_valid(&mesh, "unused-zero-vn");
 }
@@ -701,7 +705,7 @@ fn hostile_corpus_loads_or_errors_without_panicking() {
         ),
         (
             "tinyobjloader/invalid-relative-texture-index.obj",
-            "vertex index -3 is out of range",
+            "vertex index 1 is out of range (the file has 0 vertices)",
         ),
         (
             "tinyobjloader/invalid-relative-vertex-index.obj",

@@ -2,19 +2,21 @@
 //!
 //! `tobj` does the triangulation and the single indexing, but on its own it
 //! is too lenient for a renderer that promises exact results. tobj 4.0.5
-//! accepts NaN and infinite coordinates; reads index 0 or a too-negative
-//! index in the `vt`/`vn` slot as "no index"; drops normal indices that
-//! dangle when the file has no `vn` at all; turns `l` polylines into
-//! triangles; divides positions by a fourth `v` value; misaligns `normals`
-//! and `positions` when only some corners have normals; splits vertices by
-//! texture coordinate even when those are unused; and refuses files for
-//! reasons a loader of geometry need not care about (an inline `#` comment,
-//! an empty `usemtl`, partial vertex colours, a byte-order mark that
-//! silently hides the first statement). Its errors carry no line number.
+//! accepts NaN and infinite coordinates; reads index 0, or -(n+1), in the
+//! `vt`/`vn` slot as "no index"; drops dangling normal indices when the file
+//! has no `vn` at all; accepts 1- and 2-corner faces; turns `l` polylines
+//! into triangles; divides positions by a fourth `v` value; misaligns
+//! `normals` with `positions` when only some corners have normals; splits
+//! vertices by texture coordinate even though those are unused here, and
+//! across groups; loses the first statement behind a UTF-8 byte-order mark;
+//! and gives no line numbers. It also refuses files for reasons a loader of
+//! geometry need not care about (an inline `#` comment, an empty `usemtl`,
+//! partial vertex colours, non-UTF-8 bytes in a material name), and its MTL
+//! parser panics on a short `Kd` line.
 //!
 //! So every line is checked here first, with its line number, and tobj is
 //! then given a normalized copy of just the geometry (`v`, `vn` and `f` with
-//! absolute indices) that it cannot misread.
+//! absolute indices, no `mtllib`) that it cannot misread.
 
 use std::borrow::Cow;
 use std::fmt::Write as _;
@@ -44,8 +46,9 @@ use crate::error::{Error, Result};
 /// [`Error::Io`] when the file cannot be read, and [`Error::Obj`], with the
 /// line number where there is one, for an unparsable or non-finite number,
 /// a `v` with fewer than 3 numbers or a `vn` without exactly 3, a face with
-/// fewer than 3 corners, an index that is malformed, zero or out of range, a
-/// zero-length normal used by a face, and a file without faces.
+/// fewer than 3 corners, an index that is malformed, zero or out of range, and a file
+/// without faces. A zero-length `vn` counts as no normal: corners using it
+/// get a computed one.
 pub fn load_obj(path: &Path) -> Result<Mesh> {
     let bytes = std::fs::read(path).map_err(|source| Error::Io {
         path: path.to_path_buf(),
@@ -58,12 +61,14 @@ pub fn load_obj(path: &Path) -> Result<Mesh> {
     };
     let text = decode(&bytes).map_err(|reason| err(None, reason))?;
     let geometry = scan(&text).map_err(|(line, reason)| err(line, reason))?;
-    let (positions, raw_normals, triangles) =
-        triangulate_with_tobj(&geometry).map_err(|reason| err(None, reason))?;
+    let Triangulated {
+        positions,
+        normals: raw_normals,
+        triangles,
+    } = triangulate_with_tobj(&geometry).map_err(|reason| err(None, reason))?;
 
-    // A zero normal can only be the placeholder given to corners without a
-    // `vn` (the scan rejects zero-length normals the file uses).
-    let needs_estimate = raw_normals.iter().any(|n| *n == Vec3::ZERO);
+    // A zero normal is the placeholder of corners without a usable `vn`.
+    let needs_estimate = raw_normals.contains(&Vec3::ZERO);
     let estimated = if needs_estimate {
         estimate_vertex_normals(&positions, &triangles, VertexNormals::Area)
     } else {
@@ -221,9 +226,6 @@ fn scan(text: &str) -> Result<Geometry, ScanError> {
 
     let mut g = Geometry::default();
     let mut texcoords = 0usize;
-    // The line of each `vn`, to name it if a face uses it while zero.
-    let mut normal_lines = Vec::new();
-    let mut face_lines = Vec::new();
     for (number, line) in &lines {
         let at = |reason: String| (Some(*number), reason);
         let mut words = line.split_whitespace();
@@ -249,7 +251,6 @@ fn scan(text: &str) -> Result<Geometry, ScanError> {
                     )));
                 }
                 g.normals.push([values[0], values[1], values[2]]);
-                normal_lines.push(*number);
             }
             Some("vt") => {
                 let values = parse_numbers(words, "texture").map_err(at)?;
@@ -273,7 +274,6 @@ fn scan(text: &str) -> Result<Geometry, ScanError> {
                     return Err(at(format!("a face needs at least 3 corners, found {size}")));
                 }
                 g.face_sizes.push(size);
-                face_lines.push(*number);
             }
             // Everything else (o, g, s, usemtl, mtllib, l, p, vp, curves, and
             // unknown extensions) carries nothing a triangle mesh needs.
@@ -291,21 +291,9 @@ fn scan(text: &str) -> Result<Geometry, ScanError> {
         ));
     }
 
-    // A zero normal would become NaN when normalized; it can only be checked
-    // once all `vn` lines are read, since faces may refer forward.
-    let mut corners = g.corners.iter();
-    for (&size, &face_line) in g.face_sizes.iter().zip(&face_lines) {
-        for corner in corners.by_ref().take(size) {
-            if let Some(vn) = corner.vn {
-                if g.normals[vn] == [0.0; 3] {
-                    return Err((
-                        Some(normal_lines[vn]),
-                        format!("normal has zero length (used by the face on line {face_line})"),
-                    ));
-                }
-            }
-        }
-    }
+    // A `vn 0 0 0` has no direction: corners using it are treated like
+    // corners without a normal and get a computed one (real exporters write
+    // such normals for degenerate faces, e.g. assimp's spider.obj).
     Ok(g)
 }
 
@@ -395,9 +383,16 @@ fn to_f32(x: impl Into<f64>) -> f32 {
     x.into() as f32
 }
 
-/// Runs tobj on the validated geometry and returns positions, raw normals
-/// (zero where the file gave none) and triangles.
-fn triangulate_with_tobj(g: &Geometry) -> Result<(Vec<Vec3>, Vec<Vec3>, Vec<[u32; 3]>), String> {
+/// tobj's output, merged over its models.
+struct Triangulated {
+    positions: Vec<Vec3>,
+    /// Zero where the file gave no normal.
+    normals: Vec<Vec3>,
+    triangles: Vec<[u32; 3]>,
+}
+
+/// Runs tobj on the validated geometry.
+fn triangulate_with_tobj(g: &Geometry) -> Result<Triangulated, String> {
     let expected_triangles: usize = g.face_sizes.iter().map(|&n| n - 2).sum();
     if expected_triangles.saturating_mul(3) > u32::MAX as usize {
         return Err(format!("{expected_triangles} triangles are too many"));
@@ -428,6 +423,9 @@ fn triangulate_with_tobj(g: &Geometry) -> Result<(Vec<Vec3>, Vec<Vec3>, Vec<[u32
         obj.push('\n');
     }
 
+    // With tobj's `merging` or `reordering` features (which another crate
+    // could switch on) the options gain fields; their defaults are right.
+    #[allow(clippy::needless_update)]
     let options = tobj::LoadOptions {
         triangulate: true,
         single_index: true,
@@ -480,7 +478,11 @@ fn triangulate_with_tobj(g: &Geometry) -> Result<(Vec<Vec3>, Vec<Vec3>, Vec<[u32
             triangles.len()
         ));
     }
-    Ok((positions, normals, triangles))
+    Ok(Triangulated {
+        positions,
+        normals,
+        triangles,
+    })
 }
 
 #[cfg(test)]
