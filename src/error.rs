@@ -24,6 +24,16 @@ pub enum Error {
         /// What is wrong.
         reason: String,
     },
+    /// A scene file that could not be parsed or holds a bad value.
+    #[error("{path}{line}: {reason}", path = .path.display(), line = .line.map(|l| format!(":{l}")).unwrap_or_default())]
+    SceneFile {
+        /// The file.
+        path: PathBuf,
+        /// 1-based line number, when known.
+        line: Option<usize>,
+        /// What is wrong, naming the key.
+        reason: String,
+    },
     /// A mesh whose data is inconsistent (bad index, non-finite number, ...).
     #[error("invalid mesh: {0}")]
     Mesh(String),

@@ -5,11 +5,12 @@
 
 use std::path::PathBuf;
 
-use anyhow::{anyhow, Context, Result};
+use anyhow::{anyhow, Result};
 use clap::Args;
-use glam::{DAffine3, DVec3, Vec3};
-use shadelab::geometry::{MeshSpec, VertexNormals};
-use shadelab::{Cull, Light, Material, Object, Scene, SpecularModel};
+use glam::DVec3;
+use shadelab::geometry::VertexNormals;
+use shadelab::scene::file::{BuiltScene, LightDesc, ObjectDesc, SceneFile};
+use shadelab::{Cull, SpecularModel};
 
 /// Parses `x,y,z` into three finite numbers.
 pub fn parse_vec3(s: &str) -> Result<DVec3, String> {
@@ -77,6 +78,9 @@ fn parse_cull(s: &str) -> Result<Cull, String> {
 /// The scene flags of the CLI contract.
 #[derive(Debug, Clone, Default, Args)]
 pub struct SceneArgs {
+    /// A TOML scene file (camera, lights, objects); flags given here override it
+    #[arg(long, value_name = "FILE.toml")]
+    pub scene: Option<PathBuf>,
     /// Mesh: sphere:SxR, icosphere:L, torus:SxR, cube, plane, or an OBJ file [default: sphere:16x8]
     #[arg(long, value_name = "SPEC")]
     pub mesh: Option<String>,
@@ -139,76 +143,71 @@ pub struct SceneArgs {
     pub vertex_normals: Option<VertexNormals>,
 }
 
-/// A scene built from the flags, with the image settings that go with it.
-pub struct BuiltScene {
-    /// The scene.
-    pub scene: Scene,
-    /// Image width.
-    pub width: u32,
-    /// Image height.
-    pub height: u32,
-    /// Culling.
-    pub cull: Cull,
-    /// The mesh spec as given (for labels).
-    pub mesh_label: String,
-}
-
-fn v3(v: DVec3) -> Vec3 {
-    v.as_vec3()
-}
-
 impl SceneArgs {
-    /// The spec string with its default.
-    pub fn mesh_spec(&self) -> &str {
-        self.mesh.as_deref().unwrap_or("sphere:16x8")
-    }
-
-    /// Loads the mesh (after `--vertex-normals`) and its model transform.
-    pub fn load_mesh(&self) -> Result<(shadelab::geometry::Mesh, DAffine3)> {
-        let spec = MeshSpec::parse(self.mesh_spec())?;
-        let mesh = spec
-            .load()?
-            .with_vertex_normals(self.vertex_normals.unwrap_or_default());
-        let scale = self.model_scale.unwrap_or(DVec3::ONE);
-        if scale.x * scale.y * scale.z == 0.0 {
-            return Err(anyhow!("invalid --model-scale: no component may be 0"));
-        }
-        Ok((mesh, DAffine3::from_scale(scale)))
-    }
-
-    /// Builds the scene the flags describe.
-    pub fn build(&self) -> Result<BuiltScene> {
-        let (mesh, model) = self.load_mesh()?;
-        let d = Material::default();
-        let material = Material {
-            albedo: self.albedo.map(v3).unwrap_or(d.albedo),
-            ambient: self.ambient.map_or(d.ambient, |x| x as f32),
-            kd: self.kd.map_or(d.kd, |x| x as f32),
-            ks: self.ks.map_or(d.ks, |x| x as f32),
-            shininess: self.shininess.map_or(d.shininess, |x| x as f32),
-            specular: self.specular.unwrap_or(d.specular),
+    /// The scene file (or the empty default) with every given flag written
+    /// over it: flags on the command line win. Object flags apply to every
+    /// object; `--light-dir`/`--light-color` replace the lights with one
+    /// directional light.
+    pub fn scene_file(&self) -> Result<SceneFile> {
+        let mut f = match &self.scene {
+            Some(path) => SceneFile::load(path)?,
+            None => SceneFile::default(),
         };
-        let mut scene =
-            Scene::with_object(Object::new(mesh).with_model(model).with_material(material));
-        scene.lights = vec![Light::Directional {
-            direction: self.light_dir.unwrap_or(DVec3::ONE),
-            color: self.light_color.map(v3).unwrap_or(Vec3::ONE),
-        }];
-        let c = &mut scene.camera;
-        c.eye = self.eye.unwrap_or(c.eye);
-        c.target = self.target.unwrap_or(c.target);
-        c.up = self.up.unwrap_or(c.up);
-        c.fov_y_deg = self.fov.unwrap_or(c.fov_y_deg);
-        c.near = self.near.unwrap_or(c.near);
-        c.far = self.far.unwrap_or(c.far);
-        scene.validate().context("invalid scene")?;
-        Ok(BuiltScene {
-            scene,
-            width: self.width.unwrap_or(512),
-            height: self.height.unwrap_or(512),
-            cull: self.cull.unwrap_or_default(),
-            mesh_label: self.mesh_spec().to_string(),
-        })
+        let a3 = |v: DVec3| v.to_array();
+        f.width = self.width.or(f.width);
+        f.height = self.height.or(f.height);
+        if let Some(c) = self.cull {
+            f.cull = Some(if c == Cull::Back { "back" } else { "none" }.into());
+        }
+        let cam = &mut f.camera;
+        cam.eye = self.eye.map(a3).or(cam.eye);
+        cam.target = self.target.map(a3).or(cam.target);
+        cam.up = self.up.map(a3).or(cam.up);
+        cam.fov = self.fov.or(cam.fov);
+        cam.near = self.near.or(cam.near);
+        cam.far = self.far.or(cam.far);
+        if self.light_dir.is_some() || self.light_color.is_some() {
+            f.lights = vec![LightDesc::Directional {
+                direction: a3(self.light_dir.unwrap_or(DVec3::ONE)),
+                color: self.light_color.map(a3),
+            }];
+        }
+        if f.objects.is_empty() {
+            f.objects.push(ObjectDesc::default());
+        }
+        for o in &mut f.objects {
+            if let Some(m) = &self.mesh {
+                o.mesh = Some(m.clone());
+            }
+            o.scale = self.model_scale.map(a3).or(o.scale);
+            if let Some(v) = self.vertex_normals {
+                o.vertex_normals = Some(v.name().into());
+            }
+            let m = &mut o.material;
+            m.albedo = self.albedo.map(a3).or(m.albedo);
+            m.ambient = self.ambient.or(m.ambient);
+            m.kd = self.kd.or(m.kd);
+            m.ks = self.ks.or(m.ks);
+            m.shininess = self.shininess.or(m.shininess);
+            if let Some(s) = self.specular {
+                m.specular = Some(s.name().into());
+            }
+        }
+        Ok(f)
+    }
+
+    /// Builds the scene the file and flags describe.
+    pub fn build(&self) -> Result<BuiltScene> {
+        Ok(self.scene_file()?.build()?)
+    }
+
+    /// A label for the scene's mesh(es).
+    pub fn mesh_label(built: &BuiltScene) -> String {
+        let names: Vec<&str> = built.scene.objects.iter().map(|o| o.mesh.name()).collect();
+        match names.as_slice() {
+            [one] => one.to_string(),
+            _ => format!("{} objects", names.len()),
+        }
     }
 }
 

@@ -164,8 +164,13 @@ fn render(a: RenderArgs) -> Result<()> {
 
 fn mesh(a: MeshArgs) -> Result<()> {
     check_output(&a.output)?;
-    let (mesh, model) = a.scene.load_mesh()?;
-    let mesh = mesh.transformed(model.into())?;
+    let built = a.scene.build()?;
+    let object = built
+        .scene
+        .objects
+        .first()
+        .ok_or_else(|| anyhow::anyhow!("the scene has no object"))?;
+    let mesh = object.mesh.transformed(object.model.into())?;
     let mut text = Vec::new();
     mesh.write_obj(&mut text).context("formatting OBJ")?;
     shadelab::image::write_atomic(&a.output, &text)?;

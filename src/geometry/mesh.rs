@@ -146,9 +146,10 @@ impl Mesh {
         Ok(())
     }
 
-    /// Applies an affine map to positions (and, correctly, to normals),
-    /// keeping the analytic surface only when `keep_surface` is set (the
-    /// caller knows the surface is still described in the new frame).
+    /// The mesh with an affine map applied: positions by `m`, normals by its
+    /// normal matrix (renormalized), and, under a mirroring `m`, triangle
+    /// corners swapped so faces still wind counter-clockwise from outside.
+    /// The result carries no analytic surface (it is in another frame).
     pub fn transformed(&self, m: glam::DMat4) -> Result<Mesh> {
         let nm = crate::scene::normal_matrix(glam::DMat3::from_mat4(m))?;
         let positions = self

@@ -5,7 +5,7 @@ use std::collections::HashMap;
 use glam::{DVec3, Vec3};
 
 /// How vertex normals are obtained.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
 pub enum VertexNormals {
     /// Keep the mesh's own normals: exact for built-in meshes, the file's
     /// for OBJ meshes (computed with `Area` where the file has none).
@@ -20,6 +20,16 @@ pub enum VertexNormals {
 }
 
 impl VertexNormals {
+    /// The CLI name.
+    pub fn name(self) -> &'static str {
+        match self {
+            VertexNormals::Exact => "exact",
+            VertexNormals::Uniform => "uniform",
+            VertexNormals::Area => "area",
+            VertexNormals::Angle => "angle",
+        }
+    }
+
     /// Parses `exact`, `uniform`, `area` or `angle`.
     pub fn parse(s: &str) -> Option<Self> {
         Some(match s {

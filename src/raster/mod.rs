@@ -20,7 +20,8 @@ use glam::Vec2;
 /// Vertices are window coordinates in pixels (x right, y down; pixel
 /// `(i, j)` has its centre at `(i + 0.5, j + 0.5)`), snapped to
 /// [`SUBPIXEL_BITS`] bits. Both windings are drawn; zero-area triangles and
-/// vertices outside ±2¹⁵ pixels are skipped. Under these rules a pixel
+/// triangles with a vertex beyond the guard band (about ±2¹⁵ pixels) are
+/// skipped. Under these rules a pixel
 /// centre on an edge shared by two triangles belongs to exactly one of them.
 pub fn rasterize(
     width: u32,

@@ -72,8 +72,6 @@ pub(crate) struct Setup {
     /// Edge `i` is opposite vertex `i`, so `E_i(p) / area` is vertex `i`'s
     /// screen-space barycentric weight.
     pub edges: [Edge; 3],
-    /// Twice the area in fixed-point units squared, > 0.
-    pub area: i64,
     /// Inclusive pixel box `[x0, y0, x1, y1]`, inside the viewport.
     pub bbox: [i32; 4],
     /// Whether canonical order swapped input vertices 1 and 2.
@@ -120,7 +118,6 @@ impl Setup {
         Some((
             Setup {
                 edges,
-                area: cross.abs(),
                 bbox: bbox.map(|b| b as i32),
                 swapped,
             },
@@ -162,7 +159,7 @@ impl Setup {
     }
 
     /// The three edge values at the centre of pixel `(x, y)` (without the
-    /// fill-rule bias); they sum to `area`.
+    /// fill-rule bias); they sum to twice the triangle's area.
     #[inline]
     pub fn edge_values(&self, x: i32, y: i32) -> [i64; 3] {
         let one = SUBPIXEL_ONE;

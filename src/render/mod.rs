@@ -218,6 +218,23 @@ impl Renderer {
         Ok(())
     }
 
+    /// Which pixel centres the scene's triangles cover (row-major), with
+    /// the same rasterization as the raster modes. `opts.shading` is ignored.
+    pub fn coverage(&mut self, scene: &Scene, opts: &RenderOptions) -> Result<Vec<bool>> {
+        opts.validate()?;
+        scene.validate()?;
+        let mut plain = scene.clone();
+        plain.background = glam::Vec3::ZERO;
+        let mut image = Image::new(opts.width, opts.height);
+        self.stats =
+            frame::draw::<modes::Coverage>(&mut self.buffers, &plain, opts, image.as_rgba_mut())?;
+        Ok(image
+            .as_rgba()
+            .chunks_exact(4)
+            .map(|p| p[0] == 255)
+            .collect())
+    }
+
     /// Statistics of the last raster frame.
     pub fn stats(&self) -> FrameStats {
         self.stats

@@ -155,6 +155,22 @@ impl Mode for Exact {
     }
 }
 
+/// Coverage only: white wherever a triangle is visible.
+pub(crate) struct Coverage;
+
+impl Mode for Coverage {
+    const NVAR: usize = 0;
+    const NEEDS_NORMAL: bool = false;
+    const NEEDS_FACE: bool = false;
+    fn vertex(_: &Lighting, _: &ObjectUniforms, _: Vec3, _: Vec3, _: Vec3) -> Varyings {
+        [0.0; MAX_VARYINGS]
+    }
+    #[inline(always)]
+    fn fragment<const LOBE: u8>(_: &Lighting, _: &ObjectUniforms, _: &Varyings, _: Vec3) -> Vec3 {
+        Vec3::ONE
+    }
+}
+
 /// Runs a fragment with the lobe chosen at run time, for bands whose
 /// objects do not share one lobe.
 #[inline(always)]

@@ -15,6 +15,14 @@ pub enum SpecularModel {
 }
 
 impl SpecularModel {
+    /// The CLI name.
+    pub fn name(self) -> &'static str {
+        match self {
+            SpecularModel::Phong => "phong",
+            SpecularModel::Blinn => "blinn",
+        }
+    }
+
     /// Parses `phong` or `blinn`.
     pub fn parse(s: &str) -> Option<Self> {
         match s {

@@ -4,6 +4,7 @@
 //! checks the values a renderer relies on.
 
 mod camera;
+pub mod file;
 mod light;
 mod material;
 mod transform;

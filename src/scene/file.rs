@@ -1,0 +1,423 @@
+//! Scene files: a whole scene in TOML.
+//!
+//! ```toml
+//! width = 640              # optional image size
+//! height = 480
+//! background = [0, 0, 0]   # linear RGB
+//! cull = "none"            # or "back"
+//!
+//! [camera]                 # every key optional (CONVENTIONS.md defaults)
+//! eye = [0, 0, 3]
+//! target = [0, 0, 0]
+//! up = [0, 1, 0]
+//! fov = 45
+//! near = 0.1
+//! far = 100
+//!
+//! [[light]]
+//! type = "directional"     # direction points toward the light
+//! direction = [1, 1, 1]
+//! color = [1, 1, 1]
+//!
+//! [[light]]
+//! type = "point"
+//! position = [2, 3, 4]
+//! color = [0.5, 0.5, 0.5]
+//!
+//! [[object]]
+//! mesh = "sphere:64x32"    # a built-in spec, or an OBJ path relative to this file
+//! translate = [0, 0, 0]
+//! rotate = [0, 30, 0]      # degrees about x, then y, then z
+//! scale = [1, 1, 1]
+//! vertex_normals = "exact" # or uniform, area, angle
+//! [object.material]
+//! albedo = [0.8, 0.2, 0.2]
+//! ambient = 0.05
+//! kd = 1.0
+//! ks = 0.5
+//! shininess = 64
+//! specular = "phong"       # or blinn
+//! ```
+//!
+//! Unknown keys and bad values are errors naming the key and line. A file
+//! without lights gets the default light; without objects, one default
+//! sphere. [`SceneFile`] is also the form in which command-line flags
+//! override a file: they overwrite its fields before [`SceneFile::build`].
+
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+use glam::{DAffine3, DQuat, DVec3, Vec3};
+use serde::Deserialize;
+
+use super::{Camera, Light, Material, Object, Scene, SpecularModel};
+use crate::error::{Error, Result};
+use crate::geometry::{MeshSpec, VertexNormals};
+use crate::render::Cull;
+
+/// A parsed scene file (or a scene described by flags). Every field is
+/// optional; [`SceneFile::build`] fills in the defaults.
+#[derive(Debug, Clone, Default, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct SceneFile {
+    /// Image width in pixels [512].
+    pub width: Option<u32>,
+    /// Image height in pixels [512].
+    pub height: Option<u32>,
+    /// Linear RGB background [0, 0, 0].
+    pub background: Option<[f64; 3]>,
+    /// Back-face culling: "none" or "back" ["none"].
+    pub cull: Option<String>,
+    /// The camera.
+    #[serde(default)]
+    pub camera: CameraDesc,
+    /// Lights (`[[light]]` tables).
+    #[serde(default, rename = "light")]
+    pub lights: Vec<LightDesc>,
+    /// Objects (`[[object]]` tables).
+    #[serde(default, rename = "object")]
+    pub objects: Vec<ObjectDesc>,
+    /// Folder that relative OBJ paths are resolved against (the file's).
+    #[serde(skip)]
+    pub base_dir: Option<PathBuf>,
+}
+
+/// The `[camera]` table.
+#[derive(Debug, Clone, Default, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct CameraDesc {
+    /// Camera position [0, 0, 3].
+    pub eye: Option<[f64; 3]>,
+    /// Point looked at [0, 0, 0].
+    pub target: Option<[f64; 3]>,
+    /// Up direction [0, 1, 0].
+    pub up: Option<[f64; 3]>,
+    /// Vertical field of view in degrees [45].
+    pub fov: Option<f64>,
+    /// Near clip distance [0.1].
+    pub near: Option<f64>,
+    /// Far clip distance [100].
+    pub far: Option<f64>,
+}
+
+/// A `[[light]]` table.
+#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[serde(tag = "type", rename_all = "lowercase", deny_unknown_fields)]
+pub enum LightDesc {
+    /// `type = "directional"`.
+    Directional {
+        /// Direction toward the light.
+        direction: [f64; 3],
+        /// Linear RGB colour [1, 1, 1].
+        color: Option<[f64; 3]>,
+    },
+    /// `type = "point"`.
+    Point {
+        /// World position.
+        position: [f64; 3],
+        /// Linear RGB colour [1, 1, 1].
+        color: Option<[f64; 3]>,
+    },
+}
+
+/// An `[[object]]` table.
+#[derive(Debug, Clone, Default, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct ObjectDesc {
+    /// Mesh spec or OBJ path ["sphere:16x8"].
+    pub mesh: Option<String>,
+    /// Translation [0, 0, 0].
+    pub translate: Option<[f64; 3]>,
+    /// Rotation in degrees about x, then y, then z [0, 0, 0].
+    pub rotate: Option<[f64; 3]>,
+    /// Scale [1, 1, 1]; no component may be 0.
+    pub scale: Option<[f64; 3]>,
+    /// "exact", "uniform", "area" or "angle" ["exact"].
+    pub vertex_normals: Option<String>,
+    /// The material.
+    #[serde(default)]
+    pub material: MaterialDesc,
+}
+
+/// An `[object.material]` table.
+#[derive(Debug, Clone, Default, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct MaterialDesc {
+    /// Linear RGB albedo in [0, 1] [0.8, 0.2, 0.2].
+    pub albedo: Option<[f64; 3]>,
+    /// Ambient factor [0.05].
+    pub ambient: Option<f64>,
+    /// Diffuse factor [1].
+    pub kd: Option<f64>,
+    /// Specular factor [0.5].
+    pub ks: Option<f64>,
+    /// Specular exponent [64].
+    pub shininess: Option<f64>,
+    /// "phong" or "blinn" ["phong"].
+    pub specular: Option<String>,
+}
+
+/// A scene ready to render, with the image settings that came with it.
+#[derive(Debug, Clone)]
+pub struct BuiltScene {
+    /// The scene.
+    pub scene: Scene,
+    /// Image width.
+    pub width: u32,
+    /// Image height.
+    pub height: u32,
+    /// Culling.
+    pub cull: Cull,
+}
+
+/// The default mesh spec.
+pub const DEFAULT_MESH: &str = "sphere:16x8";
+
+fn line_of(text: &str, offset: usize) -> usize {
+    text[..offset.min(text.len())].matches('\n').count() + 1
+}
+
+impl SceneFile {
+    /// Reads and parses a scene file.
+    pub fn load(path: &Path) -> Result<SceneFile> {
+        let text = std::fs::read_to_string(path).map_err(|source| Error::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        let mut file = SceneFile::parse(&text).map_err(|(line, reason)| Error::SceneFile {
+            path: path.to_path_buf(),
+            line,
+            reason,
+        })?;
+        file.base_dir = path.parent().map(Path::to_path_buf);
+        Ok(file)
+    }
+
+    /// Parses scene-file text; errors carry the line and a one-line reason.
+    pub fn parse(text: &str) -> Result<SceneFile, (Option<usize>, String)> {
+        toml::from_str(text).map_err(|e: toml::de::Error| {
+            let line = e.span().map(|s| line_of(text, s.start));
+            let mut msg = e.message().replace('\n', " ").trim().to_string();
+            // Type errors point at the value but do not say whose it is: take
+            // the key from the start of that line.
+            let key = line
+                .and_then(|l| text.lines().nth(l - 1))
+                .and_then(|l| l.split_once('='))
+                .map(|(k, _)| k.trim())
+                .filter(|k| !k.is_empty() && !msg.contains(&format!("`{k}`")));
+            if let Some(k) = key {
+                msg = format!("`{k}`: {msg}");
+            }
+            (line, msg)
+        })
+    }
+
+    /// Builds the scene, applying defaults and checking every value. Mesh
+    /// specs that repeat are loaded once.
+    pub fn build(&self) -> Result<BuiltScene> {
+        let bad = |key: &str, reason: &str| Error::value(key, reason);
+        let vec3 = |key: &str, v: Option<[f64; 3]>, default: DVec3| -> Result<DVec3> {
+            match v {
+                None => Ok(default),
+                Some(a) if a.iter().all(|x| x.is_finite()) => Ok(DVec3::from_array(a)),
+                Some(_) => Err(bad(key, "components must be finite numbers")),
+            }
+        };
+        let num = |key: &str, v: Option<f64>, default: f64| -> Result<f64> {
+            match v {
+                None => Ok(default),
+                Some(x) if x.is_finite() => Ok(x),
+                Some(_) => Err(bad(key, "must be a finite number")),
+            }
+        };
+        let cam = &self.camera;
+        let d = Camera::default();
+        let camera = Camera {
+            eye: vec3("camera.eye", cam.eye, d.eye)?,
+            target: vec3("camera.target", cam.target, d.target)?,
+            up: vec3("camera.up", cam.up, d.up)?,
+            fov_y_deg: num("camera.fov", cam.fov, d.fov_y_deg)?,
+            near: num("camera.near", cam.near, d.near)?,
+            far: num("camera.far", cam.far, d.far)?,
+        };
+        let color = |key: &str, c: Option<[f64; 3]>| vec3(key, c, DVec3::ONE).map(|c| c.as_vec3());
+        let lights = if self.lights.is_empty() {
+            vec![Light::default()]
+        } else {
+            self.lights
+                .iter()
+                .map(|l| match l {
+                    LightDesc::Directional {
+                        direction,
+                        color: c,
+                    } => Ok(Light::Directional {
+                        direction: vec3("light.direction", Some(*direction), DVec3::ONE)?,
+                        color: color("light.color", *c)?,
+                    }),
+                    LightDesc::Point { position, color: c } => Ok(Light::Point {
+                        position: vec3("light.position", Some(*position), DVec3::ZERO)?,
+                        color: color("light.color", *c)?,
+                    }),
+                })
+                .collect::<Result<Vec<_>>>()?
+        };
+        let default_object = [ObjectDesc::default()];
+        let descs: &[ObjectDesc] = if self.objects.is_empty() {
+            &default_object
+        } else {
+            &self.objects
+        };
+        let mut meshes: HashMap<(String, VertexNormals), Arc<crate::geometry::Mesh>> =
+            HashMap::new();
+        let mut objects = Vec::with_capacity(descs.len());
+        for o in descs {
+            let spec_text = o.mesh.as_deref().unwrap_or(DEFAULT_MESH);
+            let mut spec = MeshSpec::parse(spec_text)?;
+            if let (MeshSpec::Obj(p), Some(base)) = (&spec, &self.base_dir) {
+                if p.is_relative() {
+                    spec = MeshSpec::Obj(base.join(p));
+                }
+            }
+            let normals = match &o.vertex_normals {
+                None => VertexNormals::Exact,
+                Some(s) => VertexNormals::parse(s).ok_or_else(|| {
+                    bad(
+                        "object.vertex_normals",
+                        "must be exact, uniform, area or angle",
+                    )
+                })?,
+            };
+            let key = (spec.to_string(), normals);
+            let mesh = match meshes.get(&key) {
+                Some(m) => m.clone(),
+                None => {
+                    let m = Arc::new(spec.load()?.with_vertex_normals(normals));
+                    meshes.insert(key, m.clone());
+                    m
+                }
+            };
+            let scale = vec3("object.scale", o.scale, DVec3::ONE)?;
+            if scale.x * scale.y * scale.z == 0.0 {
+                return Err(bad("object.scale", "no component may be 0"));
+            }
+            let r = vec3("object.rotate", o.rotate, DVec3::ZERO)?;
+            let rotation = DQuat::from_euler(
+                glam::EulerRot::ZYX,
+                r.z.to_radians(),
+                r.y.to_radians(),
+                r.x.to_radians(),
+            );
+            let translate = vec3("object.translate", o.translate, DVec3::ZERO)?;
+            let material = o.material.build()?;
+            objects.push(Object {
+                mesh,
+                model: DAffine3::from_scale_rotation_translation(scale, rotation, translate),
+                material,
+            });
+        }
+        let background = vec3("background", self.background, DVec3::ZERO)?.as_vec3();
+        let cull = match self.cull.as_deref() {
+            None | Some("none") => Cull::None,
+            Some("back") => Cull::Back,
+            Some(_) => return Err(bad("cull", "must be none or back")),
+        };
+        let scene = Scene {
+            camera,
+            lights,
+            objects,
+            background,
+        };
+        scene.validate()?;
+        Ok(BuiltScene {
+            scene,
+            width: self.width.unwrap_or(512),
+            height: self.height.unwrap_or(512),
+            cull,
+        })
+    }
+}
+
+impl MaterialDesc {
+    fn build(&self) -> Result<Material> {
+        let d = Material::default();
+        let num = |key: &str, v: Option<f64>, default: f32| -> Result<f32> {
+            match v {
+                None => Ok(default),
+                Some(x) if x.is_finite() && x >= 0.0 => Ok(x as f32),
+                Some(_) => Err(Error::value(key, "must be a finite number ≥ 0")),
+            }
+        };
+        let albedo = match self.albedo {
+            None => d.albedo,
+            Some(a) if a.iter().all(|x| x.is_finite() && (0.0..=1.0).contains(x)) => {
+                Vec3::new(a[0] as f32, a[1] as f32, a[2] as f32)
+            }
+            Some(_) => {
+                return Err(Error::value(
+                    "material.albedo",
+                    "components must be in [0, 1]",
+                ))
+            }
+        };
+        let specular = match &self.specular {
+            None => d.specular,
+            Some(s) => SpecularModel::parse(s)
+                .ok_or_else(|| Error::value("material.specular", "must be phong or blinn"))?,
+        };
+        Ok(Material {
+            albedo,
+            ambient: num("material.ambient", self.ambient, d.ambient)?,
+            kd: num("material.kd", self.kd, d.kd)?,
+            ks: num("material.ks", self.ks, d.ks)?,
+            shininess: num("material.shininess", self.shininess, d.shininess)?,
+            specular,
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn unknown_keys_name_the_key_and_line() {
+        let (line, msg) = SceneFile::parse("width = 10\n[camera]\nfob = 3\n").unwrap_err();
+        assert_eq!(line, Some(3));
+        assert!(msg.contains("fob"), "{msg}");
+        let (line, msg) =
+            SceneFile::parse("[[object]]\nmesh = 'cube'\n[object.material]\nks = 'x'\n")
+                .unwrap_err();
+        assert_eq!(line, Some(4));
+        assert!(msg.contains("`ks`"), "{msg}");
+        let (_, msg) =
+            SceneFile::parse("[[light]]\ntype = 'spot'\ndirection = [1,1,1]\n").unwrap_err();
+        assert!(msg.contains("spot"), "{msg}");
+    }
+
+    #[test]
+    fn bad_values_name_the_key() {
+        let f = SceneFile::parse("[camera]\nfov = nan\n").unwrap();
+        assert!(f.build().unwrap_err().to_string().contains("camera.fov"));
+        let f = SceneFile::parse("[[object]]\nscale = [1, 0, 1]\n").unwrap();
+        assert!(f.build().unwrap_err().to_string().contains("object.scale"));
+        let f = SceneFile::parse("[[object]]\n[object.material]\nalbedo = [2, 0, 0]\n").unwrap();
+        assert!(f.build().unwrap_err().to_string().contains("albedo"));
+        let f = SceneFile::parse("[camera]\neye = [0, 0, 0]\n").unwrap();
+        assert!(f
+            .build()
+            .unwrap_err()
+            .to_string()
+            .contains("eye equals target"));
+    }
+
+    #[test]
+    fn empty_file_is_the_default_scene() {
+        let b = SceneFile::parse("").unwrap().build().unwrap();
+        assert_eq!((b.width, b.height), (512, 512));
+        assert_eq!(b.scene.objects.len(), 1);
+        assert_eq!(b.scene.objects[0].mesh.name(), DEFAULT_MESH);
+        assert_eq!(b.scene.lights, vec![Light::default()]);
+        assert_eq!(b.scene.camera, Camera::default());
+    }
+}
