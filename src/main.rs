@@ -5,7 +5,15 @@ mod cli;
 use clap::Parser;
 
 fn main() {
-    let cli = match cli::commands::Cli::try_parse() {
+    // `shadelab` with no arguments at all is `shadelab compare`: the README's
+    // first command renders the default scene.
+    let args: Vec<std::ffi::OsString> = std::env::args_os().collect();
+    let args = if args.len() == 1 {
+        vec![args[0].clone(), "compare".into()]
+    } else {
+        args
+    };
+    let cli = match cli::commands::Cli::try_parse_from(args) {
         Ok(c) => c,
         Err(e) => {
             if !e.use_stderr() {
@@ -21,8 +29,19 @@ fn main() {
         }
     };
     if let Err(e) = cli::commands::run(cli) {
-        // `{:#}` joins the context chain into one line.
-        eprintln!("error: {e:#}");
+        // One line: the context chain joined, skipping causes that the
+        // message before already quotes (library errors embed their source).
+        let mut line = String::new();
+        for cause in e.chain() {
+            let text = cause.to_string();
+            if !line.contains(&text) {
+                if !line.is_empty() {
+                    line.push_str(": ");
+                }
+                line.push_str(&text);
+            }
+        }
+        eprintln!("error: {}", line.replace('\n', " "));
         std::process::exit(2);
     }
 }

@@ -212,7 +212,7 @@ impl SceneArgs {
 }
 
 /// An output path, checked before any work is done: its folder must exist.
-pub fn check_output(path: &PathBuf) -> Result<()> {
+pub fn check_output(path: &std::path::Path) -> Result<()> {
     let dir = path.parent().filter(|d| !d.as_os_str().is_empty());
     if let Some(d) = dir {
         if !d.is_dir() {

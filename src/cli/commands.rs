@@ -20,6 +20,11 @@ pub struct Cli {
 /// The subcommands.
 #[derive(Debug, Subcommand)]
 pub enum Command {
+    /// Render every shading mode side by side with error maps against the reference (the default scene with no arguments).
+    #[command(
+        after_help = "With no arguments at all, renders the built-in default scene (a glossy sphere:16x8,\nwhere Gouraud visibly loses the highlight) into ./compare.png.\n\nExamples:\n  shadelab compare\n  shadelab compare --mesh sphere:64x32 --modes gouraud,phong -o sphere64.png\n  shadelab compare --scene assets/scenes/torus.toml -o torus.png\n  shadelab compare --mesh bunny.obj --eye 0,0.1,0.25 --target -0.02,0.1,0 --fov 40"
+    )]
+    Compare(CompareArgs),
     /// Render the scene with one shading mode to a PNG.
     #[command(
         after_help = "Examples:\n  shadelab render --shading phong -o phong.png\n  shadelab render --mesh sphere:64x32 --model-scale 1.5,1,0.5 --shading exact -o ellipsoid.png\n  shadelab render --mesh bunny.obj --eye 0,0.1,0.25 --target -0.02,0.1,0 --fov 40 --shading gouraud -o bunny.png"
@@ -72,6 +77,27 @@ pub struct RenderArgs {
     pub scene: SceneArgs,
 }
 
+/// `compare` options.
+#[derive(Debug, Args)]
+pub struct CompareArgs {
+    /// Modes to show, comma-separated (the reference is always added) [default: flat,gouraud,phong,exact]
+    #[arg(long, value_name = "MODE,...", value_delimiter = ',', value_parser = parse_shading)]
+    pub modes: Option<Vec<Shading>>,
+    /// Output PNG file
+    #[arg(
+        short = 'o',
+        long = "output",
+        value_name = "FILE.png",
+        default_value = "compare.png"
+    )]
+    pub output: PathBuf,
+    /// Worker threads (0 = one per core)
+    #[arg(long, default_value_t = 0)]
+    pub threads: usize,
+    #[command(flatten)]
+    pub scene: SceneArgs,
+}
+
 /// `mesh` options.
 #[derive(Debug, Args)]
 pub struct MeshArgs {
@@ -90,6 +116,7 @@ fn parse_shading(s: &str) -> Result<Shading, String> {
 /// Runs a parsed command line.
 pub fn run(cli: Cli) -> Result<()> {
     match cli.command {
+        Command::Compare(a) => compare(a),
         Command::Render(a) => render(a),
         Command::Mesh(a) => mesh(a),
         Command::Bench(a) => bench(a),
@@ -130,11 +157,7 @@ fn bench(a: BenchArgs) -> Result<()> {
         .iter()
         .map(|o| o.mesh.triangles().len())
         .sum();
-    let threads = if a.threads == 0 {
-        std::thread::available_parallelism().map_or(1, |n| n.get())
-    } else {
-        a.threads
-    };
+    let threads = shadelab_threads(a.threads);
     println!(
         "{{\"frame_ms_median\":{median:.4},\"frame_ms_min\":{:.4},\"frames\":{n},\"triangles\":{triangles},\"width\":{},\"height\":{},\"shading\":\"{}\",\"threads\":{threads}}}",
         times[0], built.width, built.height, a.shading
@@ -144,6 +167,94 @@ fn bench(a: BenchArgs) -> Result<()> {
         a.shading, built.width, built.height, threads, times[0], renderer.stats().pixels_shaded
     );
     Ok(())
+}
+
+/// A number with at most three decimals, trailing zeros dropped.
+fn short(x: f64) -> String {
+    let s = format!("{x:.3}");
+    let s = s.trim_end_matches('0').trim_end_matches('.');
+    if s == "-0" {
+        "0".into()
+    } else {
+        s.to_string()
+    }
+}
+
+fn describe(v: glam::DVec3) -> String {
+    format!("({}, {}, {})", short(v.x), short(v.y), short(v.z))
+}
+
+fn compare(a: CompareArgs) -> Result<()> {
+    use shadelab::compare;
+    check_output(&a.output)?;
+    let built = a.scene.build()?;
+    let scene = &built.scene;
+    let modes = match &a.modes {
+        Some(m) => m.clone(),
+        None => compare::default_modes(scene),
+    };
+    let opts = RenderOptions {
+        width: built.width,
+        height: built.height,
+        cull: built.cull,
+        threads: a.threads,
+        ..RenderOptions::default()
+    };
+    // Quiet unless the work takes more than about a second.
+    let bar = indicatif::ProgressBar::hidden();
+    bar.set_style(
+        indicatif::ProgressStyle::with_template("{msg} [{bar:30}] {pos}/{len} modes")
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    );
+    bar.set_message("compare");
+    let start = std::time::Instant::now();
+    let result = compare::compare_with_progress(scene, &opts, &modes, |done, total| {
+        if bar.is_hidden() && start.elapsed().as_secs_f64() > 1.0 {
+            bar.set_draw_target(indicatif::ProgressDrawTarget::stderr());
+        }
+        bar.set_length(total as u64);
+        bar.set_position(done as u64);
+    })?;
+    bar.finish_and_clear();
+    let o = &scene.objects[0];
+    let m = &o.material;
+    let mut notes = vec![format!(
+        "Scene: {}; eye {} looking at {}, fov {}°; {} light(s); albedo {}, ambient {}, kd {}, ks {}, shininess {} ({} lobe).",
+        SceneArgs::mesh_label(&built),
+        describe(scene.camera.eye),
+        describe(scene.camera.target),
+        short(scene.camera.fov_y_deg),
+        scene.lights.len(),
+        describe(m.albedo.as_dvec3()),
+        short(m.ambient as f64),
+        short(m.kd as f64),
+        short(m.ks as f64),
+        short(m.shininess as f64),
+        m.specular.name()
+    )];
+    notes.push(format!(
+        "Frame times: median of 3 frames on {} thread(s), this machine, this run.",
+        shadelab_threads(a.threads)
+    ));
+    let has_specular = scene.objects.iter().any(|o| o.material.ks > 0.0);
+    let title = format!(
+        "shadelab compare: {} at {}x{}",
+        SceneArgs::mesh_label(&built),
+        built.width,
+        built.height
+    );
+    let sheet = compare::report::sheet(&result, title, notes, has_specular);
+    let image = compare::sheet::draw(&sheet)?;
+    image.save_png(&a.output)?;
+    Ok(())
+}
+
+fn shadelab_threads(requested: usize) -> usize {
+    if requested == 0 {
+        std::thread::available_parallelism().map_or(1, |n| n.get())
+    } else {
+        requested
+    }
 }
 
 fn render(a: RenderArgs) -> Result<()> {

@@ -14,9 +14,13 @@ pub struct Errors {
     pub max_error: u8,
     /// Peak signal-to-noise ratio `20·log10(255 / rmse)` in dB (infinite when equal).
     pub psnr: f64,
-    /// RMSE over pixels at least [`INTERIOR_MARGIN`] pixels inside the
-    /// reference silhouette: shading error without silhouette error.
+    /// RMSE over pixels at least [`INTERIOR_MARGIN`] pixels inside both
+    /// silhouettes (the mode's and the reference's): shading error without
+    /// silhouette error.
     pub interior_rmse: f64,
+    /// The 99th percentile of the per-pixel error over the same interior
+    /// pixels, in levels (sets a heat map scale that silhouettes don't swamp).
+    pub interior_p99: f32,
     /// Pixels whose coverage (drawn or background) differs from the reference's.
     pub coverage_px: usize,
     /// Distance between the highlight centroids, in pixels; `None` when
@@ -121,7 +125,13 @@ pub fn errors(mode: &Inputs, reference: &Inputs) -> Errors {
     let max_error = error_levels(mode.image, reference.image)
         .into_iter()
         .fold(0.0f32, f32::max) as u8;
-    let inner = interior(reference.coverage, w, h, INTERIOR_MARGIN);
+    let both: Vec<bool> = mode
+        .coverage
+        .iter()
+        .zip(reference.coverage)
+        .map(|(a, b)| *a && *b)
+        .collect();
+    let inner = interior(&both, w, h, INTERIOR_MARGIN);
     let interior_rmse = rmse_where(mode.image, reference.image, |i| inner[i]);
     let coverage_px = mode
         .coverage
@@ -136,7 +146,19 @@ pub fn errors(mode: &Inputs, reference: &Inputs) -> Errors {
         },
         _ => None,
     };
+    let mut inner_levels: Vec<f32> = error_levels(mode.image, reference.image)
+        .into_iter()
+        .zip(&inner)
+        .filter_map(|(e, &keep)| keep.then_some(e))
+        .collect();
+    let interior_p99 = if inner_levels.is_empty() {
+        0.0
+    } else {
+        let k = (inner_levels.len() - 1) * 99 / 100;
+        *inner_levels.select_nth_unstable_by(k, f32::total_cmp).1
+    };
     Errors {
+        interior_p99,
         rmse,
         max_error,
         psnr: if rmse == 0.0 {

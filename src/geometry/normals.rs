@@ -80,7 +80,7 @@ pub(crate) fn estimate_vertex_normals(
         let p = tri.map(|i| positions[i as usize].as_dvec3());
         let cross = (p[1] - p[0]).cross(p[2] - p[0]);
         let len = cross.length();
-        if !(len > 0.0) || !len.is_finite() {
+        if !len.is_finite() || len <= 0.0 {
             continue;
         }
         let unit = cross / len;

@@ -89,7 +89,7 @@ fn sphere_interval(o: DVec3, d: DVec3, r: f64) -> Option<(f64, f64)> {
     // rays that start far away.
     let closest = o - (b / a) * d;
     let disc = a * (r * r - closest.length_squared());
-    if !(disc >= 0.0) || a == 0.0 {
+    if disc.is_nan() || disc < 0.0 || a == 0.0 {
         return None;
     }
     let q = -(b + b.signum() * disc.sqrt());

@@ -49,7 +49,7 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use glam::{DAffine3, DQuat, DVec3, Vec3};
-use serde::Deserialize;
+use serde::{Deserialize, Serialize};
 
 use super::{Camera, Light, Material, Object, Scene, SpecularModel};
 use crate::error::{Error, Result};
@@ -58,7 +58,7 @@ use crate::render::Cull;
 
 /// A parsed scene file (or a scene described by flags). Every field is
 /// optional; [`SceneFile::build`] fills in the defaults.
-#[derive(Debug, Clone, Default, Deserialize, PartialEq)]
+#[derive(Debug, Clone, Default, Deserialize, Serialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct SceneFile {
     /// Image width in pixels [512].
@@ -84,7 +84,7 @@ pub struct SceneFile {
 }
 
 /// The `[camera]` table.
-#[derive(Debug, Clone, Default, Deserialize, PartialEq)]
+#[derive(Debug, Clone, Default, Deserialize, Serialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct CameraDesc {
     /// Camera position [0, 0, 3].
@@ -102,7 +102,7 @@ pub struct CameraDesc {
 }
 
 /// A `[[light]]` table.
-#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[derive(Debug, Clone, Deserialize, Serialize, PartialEq)]
 #[serde(tag = "type", rename_all = "lowercase", deny_unknown_fields)]
 pub enum LightDesc {
     /// `type = "directional"`.
@@ -122,7 +122,7 @@ pub enum LightDesc {
 }
 
 /// An `[[object]]` table.
-#[derive(Debug, Clone, Default, Deserialize, PartialEq)]
+#[derive(Debug, Clone, Default, Deserialize, Serialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct ObjectDesc {
     /// Mesh spec or OBJ path ["sphere:16x8"].
@@ -141,7 +141,7 @@ pub struct ObjectDesc {
 }
 
 /// An `[object.material]` table.
-#[derive(Debug, Clone, Default, Deserialize, PartialEq)]
+#[derive(Debug, Clone, Default, Deserialize, Serialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct MaterialDesc {
     /// Linear RGB albedo in [0, 1] [0.8, 0.2, 0.2].
@@ -211,6 +211,12 @@ impl SceneFile {
             }
             (line, msg)
         })
+    }
+
+    /// Writes the description back as TOML (fields that are not set are
+    /// left out, so defaults stay defaults).
+    pub fn to_toml(&self) -> Result<String> {
+        toml::to_string(self).map_err(|e| Error::value("scene", e.to_string()))
     }
 
     /// Builds the scene, applying defaults and checking every value. Mesh

@@ -38,7 +38,7 @@ pub fn normal_matrix(a: DMat3) -> Result<DMat3> {
     // ratio is the volume of the unit-column parallelepiped; a rank-deficient
     // matrix gives rounding noise, about 1e-16.
     let volume = c0.length() * c1.length() * c2.length();
-    if !(det.abs() > 1e-12 * volume) {
+    if det.is_nan() || det.abs() <= 1e-12 * volume {
         return Err(singular());
     }
     Ok(cof * det.signum())

@@ -1,0 +1,159 @@
+//! Turning a [`Comparison`] into a [`Sheet`]: labels, figures, the shared
+//! error scale and the highlight inset.
+
+use super::sheet::{Column, ErrorMap, Inset, Sheet};
+use super::{Comparison, ModeResult};
+use crate::render::Shading;
+
+/// Rounds up to 1, 2 or 5 times a power of ten (at least 4 levels), so the
+/// colour bar has readable ticks.
+fn nice_scale(x: f32) -> f32 {
+    let x = x.max(4.0);
+    let p = 10f32.powf(x.log10().floor());
+    [1.0, 2.0, 5.0, 10.0]
+        .into_iter()
+        .map(|m| m * p)
+        .find(|&v| v >= x)
+        .unwrap_or(10.0 * p)
+}
+
+/// Thousands separators for counts.
+fn grouped(n: usize) -> String {
+    let s = n.to_string();
+    let mut out = String::new();
+    for (i, c) in s.chars().enumerate() {
+        if i > 0 && (s.len() - i) % 3 == 0 {
+            out.push(',');
+        }
+        out.push(c);
+    }
+    out
+}
+
+fn figures(r: &ModeResult, has_specular: bool) -> Vec<(String, String)> {
+    let Some(e) = &r.errors else {
+        return Vec::new();
+    };
+    let highlight = match e.highlight_px {
+        Some(d) => format!("{d:.2} px"),
+        None if has_specular => "lost".into(),
+        None => "n/a".into(),
+    };
+    vec![
+        ("RMSE".into(), format!("{:.2}", e.rmse)),
+        ("interior RMSE".into(), format!("{:.2}", e.interior_rmse)),
+        ("max error".into(), format!("{}", e.max_error)),
+        (
+            "PSNR".into(),
+            if e.psnr.is_finite() {
+                format!("{:.1} dB", e.psnr)
+            } else {
+                "∞".into()
+            },
+        ),
+        ("highlight".into(), highlight),
+        ("coverage".into(), format!("{} px", grouped(e.coverage_px))),
+    ]
+}
+
+/// Builds the sheet for a comparison. `title` heads it; `scene_notes`
+/// describe the scene and go into the footer after the reading guide.
+pub fn sheet(c: &Comparison, title: String, scene_notes: Vec<String>, has_specular: bool) -> Sheet {
+    // The scale follows the interior (shading) errors: silhouette pixels are
+    // off by the full range and would wash every map out; they saturate.
+    let scale = nice_scale(
+        c.results
+            .iter()
+            .filter_map(|r| r.errors.map(|e| e.interior_p99))
+            .fold(0.0, f32::max),
+    );
+    let (w, h) = c
+        .results
+        .first()
+        .map(|r| (r.image.width(), r.image.height()))
+        .unwrap_or((1, 1));
+    let inset = c.highlight.map(|(x, y)| {
+        let size = (w.min(h) / 8).clamp(8, 96).min(w.min(h));
+        let clamp = |v: f64, extent: u32| {
+            (v - size as f64 / 2.0)
+                .round()
+                .clamp(0.0, (extent - size) as f64) as u32
+        };
+        Inset {
+            x: clamp(x, w),
+            y: clamp(y, h),
+            size,
+        }
+    });
+    let columns = c
+        .results
+        .iter()
+        .map(|r| {
+            let is_ref = r.errors.is_none();
+            let note = if is_ref {
+                Some(if r.shading == Shading::Reference {
+                    "ground truth: the analytic surface, ray-cast, 4x4 samples".to_string()
+                } else {
+                    "reference = phong: the mesh has no analytic surface".to_string()
+                })
+            } else {
+                None
+            };
+            Column {
+                title: if is_ref && r.shading != Shading::Reference {
+                    format!("{} (reference)", r.shading)
+                } else {
+                    r.shading.to_string()
+                },
+                subtitle: vec![
+                    if r.shading == Shading::Reference {
+                        "analytic surface".into()
+                    } else {
+                        format!("{} triangles", grouped(c.triangles))
+                    },
+                    format!("{:.2} ms / frame", r.frame_ms),
+                ],
+                image: r.image.clone(),
+                error: r.error_map.as_ref().map(|levels| ErrorMap {
+                    width: w,
+                    height: h,
+                    levels: levels.clone(),
+                }),
+                figures: figures(r, has_specular),
+                note,
+            }
+        })
+        .collect();
+    let mut notes = vec![
+        "How to read it: one column per shading mode. Top: the render. Middle: the highlight region, magnified. Bottom: \
+         per-pixel error against the reference (largest RGB difference in 8-bit sRGB levels; colour bar at the right)."
+            .to_string(),
+        "RMSE, max error and PSNR cover the whole image; interior RMSE only pixels at least 2 px inside both silhouettes \
+         (shading error without silhouette error); highlight: distance between the highlight centroids of the mode and \
+         the reference; coverage: pixels drawn where the reference has background, or the reverse."
+            .to_string(),
+    ];
+    notes.extend(scene_notes);
+    Sheet {
+        title,
+        notes,
+        columns,
+        error_scale: scale,
+        inset,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn scales_and_counts() {
+        assert_eq!(nice_scale(0.0), 5.0);
+        assert_eq!(nice_scale(7.0), 10.0);
+        assert_eq!(nice_scale(23.0), 50.0);
+        assert_eq!(nice_scale(100.0), 100.0);
+        assert_eq!(grouped(1234567), "1,234,567");
+        assert_eq!(grouped(12), "12");
+    }
+}
