@@ -8,7 +8,7 @@
 //! [`geometry`] (meshes, analytic surfaces, normals) →
 //! [`raster`] (clipping, fixed-point setup, fill rule) →
 //! [`shade`] (the lighting equation, sRGB) →
-//! [`render`] (the frame driver and the reference ray caster) →
+//! [`render`](mod@render) (the frame driver and the reference ray caster) →
 //! [`image`] (the RGBA8 framebuffer, PNG).
 //!
 //! ```
@@ -33,5 +33,5 @@ pub mod shade;
 
 pub use error::{Error, Result};
 pub use image::Image;
-pub use render::{render, Cull, RenderOptions, Renderer, Shading};
+pub use render::{render, Cull, RenderOptions, Renderer, Shading, Skips};
 pub use scene::{Camera, Light, Material, Object, Scene, SpecularModel};

@@ -6,6 +6,13 @@ use super::normals::{estimate_vertex_normals, VertexNormals};
 use super::Surface;
 use crate::error::{Error, Result};
 
+/// The key under which vertices at the same position are welded: the bit
+/// pattern, with −0 read as +0 (a UV sphere's pole ring has both).
+pub(crate) fn weld_key(p: Vec3) -> [u32; 3] {
+    let q = p + Vec3::ZERO;
+    [q.x.to_bits(), q.y.to_bits(), q.z.to_bits()]
+}
+
 /// An indexed triangle mesh with one normal per vertex.
 ///
 /// A vertex is a (position, normal) pair, as a GPU sees it: a seam where the
@@ -24,6 +31,10 @@ pub struct Mesh {
     normals: Vec<Vec3>,
     triangles: Vec<[u32; 3]>,
     surface: Option<Surface>,
+    /// Bounding sphere (centre, radius) of the positions.
+    bounds: (Vec3, f32),
+    /// Whether the surface is closed; computed on first use.
+    closed: std::sync::OnceLock<bool>,
 }
 
 impl Mesh {
@@ -75,12 +86,24 @@ impl Mesh {
             }
             *nrm /= len;
         }
+        let (lo, hi) = positions.iter().fold(
+            (Vec3::splat(f32::MAX), Vec3::splat(f32::MIN)),
+            |(lo, hi), p| (lo.min(*p), hi.max(*p)),
+        );
+        let centre = (lo + hi) * 0.5;
+        let radius = positions
+            .iter()
+            .map(|p| p.distance(centre))
+            .fold(0.0f32, f32::max);
         Ok(Mesh {
             name,
             positions,
             normals,
             triangles,
             surface: None,
+            // A hair larger, so rounding never puts a vertex outside.
+            bounds: (centre, radius * (1.0 + 1e-5) + 1e-6),
+            closed: std::sync::OnceLock::new(),
         })
     }
 
@@ -117,6 +140,47 @@ impl Mesh {
     /// Triangles as vertex-index triples, counter-clockwise from outside.
     pub fn triangles(&self) -> &[[u32; 3]] {
         &self.triangles
+    }
+
+    /// A sphere `(centre, radius)` containing every vertex.
+    pub fn bounding_sphere(&self) -> (Vec3, f32) {
+        self.bounds
+    }
+
+    /// Whether the mesh is a closed, consistently wound surface: with
+    /// vertices at identical positions welded, every edge is used by exactly
+    /// two triangles, once in each direction. From outside, such a mesh
+    /// never shows a back face.
+    pub fn is_closed(&self) -> bool {
+        *self.closed.get_or_init(|| {
+            let mut slot = std::collections::HashMap::with_capacity(self.positions.len());
+            let weld: Vec<u32> = self
+                .positions
+                .iter()
+                .map(|p| {
+                    let next = slot.len() as u32;
+                    *slot.entry(weld_key(*p)).or_insert(next)
+                })
+                .collect();
+            let mut edges: std::collections::HashMap<(u32, u32), i32> =
+                std::collections::HashMap::new();
+            for t in &self.triangles {
+                let w = t.map(|i| weld[i as usize]);
+                if w[0] == w[1] || w[1] == w[2] || w[2] == w[0] {
+                    // Collapsed after welding: contributes no surface.
+                    continue;
+                }
+                for k in 0..3 {
+                    let (a, b) = (w[k], w[(k + 1) % 3]);
+                    // +1 for a→b, −1 for b→a, counted on the sorted pair;
+                    // also count uses to reject edges shared by four faces.
+                    let e = edges.entry((a.min(b), a.max(b))).or_insert(0);
+                    *e += if a < b { 1 } else { 1 << 8 };
+                }
+            }
+            // Each undirected edge: exactly one use in each direction.
+            !edges.is_empty() && edges.values().all(|&c| c == 1 + (1 << 8))
+        })
     }
 
     /// The analytic surface, if the mesh approximates one.

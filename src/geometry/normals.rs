@@ -68,9 +68,8 @@ pub(crate) fn estimate_vertex_normals(
     let slots: Vec<usize> = positions
         .iter()
         .map(|p| {
-            let key = [p.x.to_bits(), p.y.to_bits(), p.z.to_bits()];
             let next = slot_of.len();
-            *slot_of.entry(key).or_insert(next)
+            *slot_of.entry(super::mesh::weld_key(*p)).or_insert(next)
         })
         .collect();
     let mut sums = vec![DVec3::ZERO; slot_of.len()];

@@ -1,7 +1,7 @@
 //! Rasterization: homogeneous clipping, fixed-point triangle setup and
 //! half-space span traversal with the top-left fill rule.
 //!
-//! The renderer drives these pieces band by band (see [`crate::render`]);
+//! The renderer drives these pieces band by band (see [`crate::render`](mod@crate::render));
 //! [`rasterize`] exposes the same coverage logic on its own, so the fill
 //! rule can be tested and reused without a scene.
 

@@ -64,6 +64,37 @@ fn div_ceil(n: i64, d: i64) -> i64 {
     -div_floor(-n, d)
 }
 
+/// The smallest `x` with `d·x ≥ n`, for `d > 0`: `ceil(n / d)`. A float
+/// quotient is within one of it (|n| < 2⁵², so the f64 quotient is off by
+/// at most an ulp); integer checks make it exact. Cheaper than `i64`
+/// division, which sits in the per-row loop.
+#[inline(always)]
+fn first_at_least(n: i64, d: i64) -> i64 {
+    // Truncation toward zero (one instruction, unlike `ceil` without
+    // SSE4.1) is within one of the answer; two integer checks fix it.
+    let mut x = (n as f64 / d as f64) as i64;
+    while d * x < n {
+        x += 1;
+    }
+    while d * (x - 1) >= n {
+        x -= 1;
+    }
+    x
+}
+
+/// The largest `x` with `d·x ≤ n`, for `d > 0`: `floor(n / d)`.
+#[inline(always)]
+fn last_at_most(n: i64, d: i64) -> i64 {
+    let mut x = (n as f64 / d as f64) as i64;
+    while d * x > n {
+        x -= 1;
+    }
+    while d * (x + 1) <= n {
+        x += 1;
+    }
+    x
+}
+
 /// A set-up triangle: its vertices in canonical order (interior on the
 /// positive side of all three edges), the edges, twice its area and its
 /// pixel bounding box clipped to the viewport.
@@ -127,19 +158,21 @@ impl Setup {
 
     /// The covered pixels of row `y` as an inclusive range, computed exactly
     /// from the edge functions, or `None` if the row is empty.
-    #[inline]
+    #[inline(always)]
     pub fn span(&self, y: i32) -> Option<(i32, i32)> {
         let one = SUBPIXEL_ONE;
         let py = y as i64 * one + one / 2;
         let (mut x0, mut x1) = (self.bbox[0] as i64, self.bbox[2] as i64);
         for e in &self.edges {
-            // Need a·(x·ONE + ONE/2) + r ≥ bias with r = b·py + c.
+            // Need a·(x·ONE + ONE/2) + r ≥ bias with r = b·py + c, i.e.
+            // d·x ≥ n with d = a·ONE.
             let n = e.bias - e.b * py - e.c - e.a * (one / 2);
             let d = e.a * one;
             if d > 0 {
-                x0 = x0.max(div_ceil(n, d));
+                x0 = x0.max(first_at_least(n, d));
             } else if d < 0 {
-                x1 = x1.min(div_floor(n, d));
+                // d·x ≥ n ⇔ (−d)·x ≤ −n.
+                x1 = x1.min(last_at_most(-n, -d));
             } else if n > 0 {
                 return None;
             }
@@ -149,7 +182,7 @@ impl Setup {
 
     /// Calls `f(y, x0, x1)` for every non-empty span in rows `y0..=y1`
     /// (clamped to the bounding box).
-    #[inline]
+    #[inline(always)]
     pub fn for_each_span(&self, y0: i32, y1: i32, mut f: impl FnMut(i32, i32, i32)) {
         for y in y0.max(self.bbox[1])..=y1.min(self.bbox[3]) {
             if let Some((x0, x1)) = self.span(y) {
@@ -179,7 +212,23 @@ mod tests {
                 let exact = n as f64 / d as f64;
                 assert_eq!(div_floor(n, d), exact.floor() as i64, "{n}/{d}");
                 assert_eq!(div_ceil(n, d), exact.ceil() as i64, "{n}/{d}");
+                if d > 0 {
+                    assert_eq!(first_at_least(n, d), div_ceil(n, d), "{n}/{d}");
+                    assert_eq!(last_at_most(n, d), div_floor(n, d), "{n}/{d}");
+                }
             }
+        }
+        // Large values where f64 quotients round: still exact.
+        let mut seed = 0x9e3779b97f4a7c15u64;
+        for _ in 0..100_000 {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            let n = (seed as i64) >> 12; // |n| < 2^51
+                                         // Divisors from 1 (huge quotients, where f64 rounds) to 2^33.
+            let d = ((seed >> 20) & ((1 << ((seed >> 58) % 34)) - 1)) as i64 + 1;
+            assert_eq!(first_at_least(n, d), div_ceil(n, d), "{n}/{d}");
+            assert_eq!(last_at_most(n, d), div_floor(n, d), "{n}/{d}");
         }
     }
 

@@ -16,6 +16,7 @@ use crate::raster::setup::{Setup, Winding};
 use crate::raster::to_fixed;
 use crate::scene::Scene;
 use crate::shade::equation::lobe;
+use crate::shade::lanes::{Real, F8, LANES, V3};
 use crate::shade::{encode_srgb8, Lighting};
 
 /// No triangle: the background.
@@ -89,6 +90,7 @@ struct Ctx<'a> {
     width: usize,
     height: usize,
     background: [u8; 4],
+    skips: super::Skips,
 }
 
 fn window(c: glam::Vec4, w: f32, h: f32) -> (glam::Vec2, f32, f32) {
@@ -199,7 +201,7 @@ pub(crate) fn draw<M: Mode>(
     let objects = scene
         .objects
         .iter()
-        .map(|o| ObjectUniforms::new(o, view_proj))
+        .map(|o| ObjectUniforms::new(o, view_proj, scene, opts))
         .collect::<crate::Result<Vec<_>>>()?;
     let lighting = Lighting::new(scene);
     let clipper = Clipper::new(width, height);
@@ -210,6 +212,9 @@ pub(crate) fn draw<M: Mode>(
     let mut bases = Vec::with_capacity(objects.len());
     for (o, u) in scene.objects.iter().zip(&objects) {
         bases.push(buf.verts.len() as u32);
+        if !u.visible {
+            continue;
+        }
         let (pos, nrm) = (o.mesh.positions(), o.mesh.normals());
         for (p, n) in pos.iter().zip(nrm) {
             let world = u.model.transform_point3(p.as_dvec3()).as_vec3();
@@ -241,6 +246,10 @@ pub(crate) fn draw<M: Mode>(
     for (oi, (o, u)) in scene.objects.iter().zip(&objects).enumerate() {
         let base = bases[oi];
         triangles_in += o.mesh.triangles().len();
+        if !u.visible {
+            continue;
+        }
+        let cull = if u.cull_back { Cull::Back } else { Cull::None };
         for t in o.mesh.triangles() {
             let v = t.map(|i| i + base);
             let face = if M::NEEDS_FACE {
@@ -252,7 +261,7 @@ pub(crate) fn draw<M: Mode>(
                 0
             };
             if !v.iter().any(|&i| buf.screen[i as usize].needs_clip) {
-                buf.push_tri(v, oi as u32, face, u.mirrored, opts.cull, width, height);
+                buf.push_tri(v, oi as u32, face, u.mirrored, cull, width, height);
                 continue;
             }
             let tri = v.map(|i| buf.verts[i as usize]);
@@ -276,7 +285,7 @@ pub(crate) fn draw<M: Mode>(
                 if sub.iter().any(|&i| buf.screen[i as usize].needs_clip) {
                     continue;
                 }
-                buf.push_tri(sub, oi as u32, face, u.mirrored, opts.cull, width, height);
+                buf.push_tri(sub, oi as u32, face, u.mirrored, cull, width, height);
             }
         }
     }
@@ -298,6 +307,7 @@ pub(crate) fn draw<M: Mode>(
             encode_srgb8(bg.z),
             255,
         ],
+        skips: opts.skips,
     };
     let shared_lobe = objects
         .first()
@@ -327,15 +337,59 @@ pub(crate) fn draw<M: Mode>(
 }
 
 /// Rasterizes and shades one band; returns the number of shaded pixels.
+/// Runs the AVX2 build of the same code where the CPU has it.
 fn band<M: Mode, const LOBE: u8>(ctx: &Ctx, b: usize, rows: &mut [u8], s: &mut Scratch) -> usize {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU supports AVX2, checked just above.
+            return unsafe { band_avx2::<M, LOBE>(ctx, b, rows, s) };
+        }
+    }
+    band_body::<M, LOBE>(ctx, b, rows, s)
+}
+
+/// [`band_body`] compiled with AVX2, so the eight-lane shading becomes
+/// 256-bit instructions. Same IEEE operations, same results.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn band_avx2<M: Mode, const LOBE: u8>(
+    ctx: &Ctx,
+    b: usize,
+    rows: &mut [u8],
+    s: &mut Scratch,
+) -> usize {
+    band_body::<M, LOBE>(ctx, b, rows, s)
+}
+
+#[inline(always)]
+fn band_body<M: Mode, const LOBE: u8>(
+    ctx: &Ctx,
+    b: usize,
+    rows: &mut [u8],
+    s: &mut Scratch,
+) -> usize {
     let w = ctx.width;
     let y_start = b * BAND_ROWS;
     let nrows = rows.len() / (4 * w);
+    if ctx.skips.empty_bands && ctx.bins[b].is_empty() {
+        for px in rows.chunks_exact_mut(4) {
+            px.copy_from_slice(&ctx.background);
+        }
+        return 0;
+    }
     let (depth, ids) = (&mut s.depth[..nrows * w], &mut s.ids[..nrows * w]);
     depth.fill(1.0);
     ids.fill(NONE);
     let (y0, y1) = (y_start as i32, (y_start + nrows) as i32 - 1);
     debug_assert!(y_start + nrows <= ctx.height);
+    let deferred = ctx.skips.deferred_shading;
+    if !deferred {
+        for px in rows.chunks_exact_mut(4) {
+            px.copy_from_slice(&ctx.background);
+        }
+    }
+    let mut forward_shaded = 0;
     for &t in &ctx.bins[b] {
         let tri = &ctx.tris[t as usize];
         tri.setup.for_each_span(y0, y1, |y, xa, xb| {
@@ -347,9 +401,18 @@ fn band<M: Mode, const LOBE: u8>(ctx: &Ctx, b: usize, rows: &mut [u8], s: &mut S
                 if z < depth[i] {
                     depth[i] = z;
                     ids[i] = t;
+                    if !deferred {
+                        // Forward shading: every fragment that passes, as drawn.
+                        forward_shaded += 1;
+                        let c = shade_one::<M, LOBE>(ctx, tri, x, y);
+                        rows[4 * i..4 * i + 4].copy_from_slice(&c);
+                    }
                 }
             }
         });
+    }
+    if !deferred {
+        return forward_shaded;
     }
     let mut shaded = 0;
     for (r, (out_row, id_row)) in rows
@@ -358,22 +421,20 @@ fn band<M: Mode, const LOBE: u8>(ctx: &Ctx, b: usize, rows: &mut [u8], s: &mut S
         .enumerate()
     {
         let y = y0 + r as i32;
-        for (x, (px, &id)) in out_row.chunks_exact_mut(4).zip(id_row).enumerate() {
-            if id == NONE {
-                px.copy_from_slice(&ctx.background);
-                continue;
-            }
-            shaded += 1;
-            let c = shade_pixel::<M, LOBE>(ctx, &ctx.tris[id as usize], x as i32, y);
-            px.copy_from_slice(&[encode_srgb8(c.x), encode_srgb8(c.y), encode_srgb8(c.z), 255]);
+        for (g, (out, group)) in out_row
+            .chunks_mut(4 * LANES)
+            .zip(id_row.chunks(LANES))
+            .enumerate()
+        {
+            shaded += shade_group::<M, LOBE>(ctx, group, (g * LANES) as i32, y, out);
         }
     }
     shaded
 }
 
-/// Perspective-correct interpolation at a pixel centre and the fragment.
+/// Perspective-correct varyings of one pixel of a triangle.
 #[inline(always)]
-fn shade_pixel<M: Mode, const LOBE: u8>(ctx: &Ctx, tri: &Tri, x: i32, y: i32) -> Vec3 {
+fn interpolate<M: Mode>(ctx: &Ctx, tri: &Tri, x: i32, y: i32) -> Varyings {
     let e = tri.setup.edge_values(x, y);
     // Screen barycentrics are e_i / area; the area cancels in the
     // perspective normalization.
@@ -389,15 +450,111 @@ fn shade_pixel<M: Mode, const LOBE: u8>(ctx: &Ctx, tri: &Tri, x: i32, y: i32) ->
     for k in 0..M::NVAR {
         var[k] = bary[0] * a[k] + bary[1] * b[k] + bary[2] * c[k];
     }
-    let o = &ctx.objects[tri.object as usize];
-    let face = if M::NEEDS_FACE {
+    var
+}
+
+/// One pixel, shaded on its own (forward shading), through the same code.
+#[inline(always)]
+fn shade_one<M: Mode, const LOBE: u8>(ctx: &Ctx, tri: &Tri, x: i32, y: i32) -> [u8; 4] {
+    let v = interpolate::<M>(ctx, tri, x, y);
+    let f = if M::NEEDS_FACE {
         ctx.faces[tri.face as usize]
     } else {
         Vec3::ZERO
     };
+    let o = &ctx.objects[tri.object as usize];
+    let c = fragment::<M, f32, LOBE>(ctx, o, &v, V3::new(f.x, f.y, f.z));
+    [encode_srgb8(c.x), encode_srgb8(c.y), encode_srgb8(c.z), 255]
+}
+
+/// The fragment for one pixel or eight, with the lobe fixed or looked up.
+#[inline(always)]
+fn fragment<M: Mode, R: Real, const LOBE: u8>(
+    ctx: &Ctx,
+    o: &ObjectUniforms,
+    v: &[R; MAX_VARYINGS],
+    face: V3<R>,
+) -> V3<R> {
     if LOBE == MIXED {
-        fragment_dyn::<M>(ctx.lighting, o, &var, face)
+        fragment_dyn::<M, R>(ctx.lighting, o, v, face)
     } else {
-        M::fragment::<LOBE>(ctx.lighting, o, &var, face)
+        M::fragment::<R, LOBE>(ctx.lighting, o, v, face)
     }
+}
+
+/// Shades up to eight neighbouring pixels of a row: interpolation per
+/// pixel, then the fragment on all eight lanes at once when they show one
+/// object (the common case), else pixel by pixel through the same code.
+/// Returns the number of covered pixels.
+#[inline(always)]
+fn shade_group<M: Mode, const LOBE: u8>(
+    ctx: &Ctx,
+    ids: &[u32],
+    x0: i32,
+    y: i32,
+    out: &mut [u8],
+) -> usize {
+    if ids.iter().all(|&id| id == NONE) {
+        for px in out.chunks_exact_mut(4) {
+            px.copy_from_slice(&ctx.background);
+        }
+        return 0;
+    }
+    let mut var = [F8::splat(0.0); MAX_VARYINGS];
+    let mut face = [[0.0f32; LANES]; 3];
+    let mut object = NONE;
+    let mut one_object = true;
+    let mut covered = 0;
+    for (lane, &id) in ids.iter().enumerate() {
+        if id == NONE {
+            continue;
+        }
+        covered += 1;
+        let tri = &ctx.tris[id as usize];
+        let v = interpolate::<M>(ctx, tri, x0 + lane as i32, y);
+        for k in 0..M::NVAR {
+            var[k].0[lane] = v[k];
+        }
+        if M::NEEDS_FACE {
+            let f = ctx.faces[tri.face as usize];
+            (face[0][lane], face[1][lane], face[2][lane]) = (f.x, f.y, f.z);
+        }
+        if object == NONE {
+            object = tri.object;
+        } else if object != tri.object {
+            one_object = false;
+        }
+    }
+    let colour: [[f32; LANES]; 3] = if one_object {
+        let o = &ctx.objects[object as usize];
+        let c =
+            fragment::<M, F8, LOBE>(ctx, o, &var, V3::new(F8(face[0]), F8(face[1]), F8(face[2])));
+        [c.x.0, c.y.0, c.z.0]
+    } else {
+        let mut c = [[0.0f32; LANES]; 3];
+        for (lane, &id) in ids.iter().enumerate() {
+            if id == NONE {
+                continue;
+            }
+            let o = &ctx.objects[ctx.tris[id as usize].object as usize];
+            let v: [f32; MAX_VARYINGS] = std::array::from_fn(|k| var[k].0[lane]);
+            let f = V3::new(face[0][lane], face[1][lane], face[2][lane]);
+            let r = fragment::<M, f32, LOBE>(ctx, o, &v, f);
+            (c[0][lane], c[1][lane], c[2][lane]) = (r.x, r.y, r.z);
+        }
+        c
+    };
+    for (lane, (px, &id)) in out.chunks_exact_mut(4).zip(ids).enumerate() {
+        if id == NONE {
+            px.copy_from_slice(&ctx.background);
+        } else {
+            px.copy_from_slice(&[
+                encode_srgb8(colour[0][lane]),
+                encode_srgb8(colour[1][lane]),
+                encode_srgb8(colour[2][lane]),
+                255,
+            ]);
+        }
+    }
+    covered
 }

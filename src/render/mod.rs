@@ -84,6 +84,53 @@ pub enum Cull {
     Back,
 }
 
+/// Work the renderer may skip because it cannot change the image. All on
+/// by default; each can be turned off to measure what it saves (the image
+/// stays the same bit for bit; tests check it).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Skips {
+    /// Cull the back faces of closed meshes ([`Mesh::is_closed`](crate::geometry::Mesh::is_closed))
+    /// whose bounding sphere lies wholly beyond the near plane: from
+    /// outside, a front face always hides them.
+    pub hidden_back_faces: bool,
+    /// Skip objects whose bounding sphere is outside the view frustum
+    /// (no vertex work at all).
+    pub outside_objects: bool,
+    /// Shade each pixel once, after visibility (a visibility buffer),
+    /// instead of every fragment that passes the depth test as it is drawn.
+    pub deferred_shading: bool,
+    /// Compile the fragment per material: no specular code where `ks = 0`.
+    pub specialize_materials: bool,
+    /// Fill bands without triangles with the background, with no
+    /// per-pixel work.
+    pub empty_bands: bool,
+}
+
+impl Skips {
+    /// Every skip on (the default).
+    pub const ALL: Skips = Skips {
+        hidden_back_faces: true,
+        outside_objects: true,
+        deferred_shading: true,
+        specialize_materials: true,
+        empty_bands: true,
+    };
+    /// Every skip off: the plain pipeline, for measurement and tests.
+    pub const NONE: Skips = Skips {
+        hidden_back_faces: false,
+        outside_objects: false,
+        deferred_shading: false,
+        specialize_materials: false,
+        empty_bands: false,
+    };
+}
+
+impl Default for Skips {
+    fn default() -> Self {
+        Skips::ALL
+    }
+}
+
 /// Image size, mode and execution settings.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RenderOptions {
@@ -100,10 +147,12 @@ pub struct RenderOptions {
     pub threads: usize,
     /// `reference` samples per pixel along each axis (4 means 4x4).
     pub reference_samples: u32,
+    /// Work to skip where it cannot change the image (all by default).
+    pub skips: Skips,
 }
 
 impl Default for RenderOptions {
-    /// 512×512, Phong, no culling, all cores, 4x4 reference samples.
+    /// 512×512, Phong, no culling, all cores, 4x4 reference samples, all skips.
     fn default() -> Self {
         RenderOptions {
             width: 512,
@@ -112,6 +161,7 @@ impl Default for RenderOptions {
             cull: Cull::None,
             threads: 0,
             reference_samples: 4,
+            skips: Skips::ALL,
         }
     }
 }

@@ -4,12 +4,13 @@
 //! and what each pixel computes; the frame driver is generic over it, so
 //! each mode gets its own inner loop with no per-pixel branching on the mode.
 
-use glam::{DAffine3, DVec3, Mat3, Mat4, Vec3};
+use glam::{DAffine3, Mat3, Mat4, Vec3};
 
 use crate::geometry::Surface;
 use crate::raster::clip::MAX_VARYINGS;
 use crate::scene::Object;
-use crate::shade::equation::{lobe, shade_lobe};
+use crate::shade::equation::{lobe, shade_lanes};
+use crate::shade::lanes::{Real, V3};
 use crate::shade::{shade, Lighting, SurfaceParams};
 
 /// What the frame needs to know about one object.
@@ -23,15 +24,66 @@ pub(crate) struct ObjectUniforms {
     /// A mirroring model matrix flips the on-screen winding of front faces.
     pub mirrored: bool,
     pub surface: Option<Surface>,
+    /// Whether any of the object can be in view (bounding sphere test).
+    pub visible: bool,
+    /// Whether its back faces are culled (asked for, or provably hidden).
+    pub cull_back: bool,
+}
+
+/// The six frustum planes of a view-projection matrix, in world space,
+/// normalized: `n·p + d ≥ 0` inside.
+pub(crate) fn frustum_planes(vp: glam::DMat4) -> [glam::DVec4; 6] {
+    let r = [vp.row(0), vp.row(1), vp.row(2), vp.row(3)];
+    [
+        r[3] + r[0],
+        r[3] - r[0],
+        r[3] + r[1],
+        r[3] - r[1],
+        r[3] + r[2],
+        r[3] - r[2],
+    ]
+    .map(|p| p / p.truncate().length())
 }
 
 impl ObjectUniforms {
-    pub fn new(o: &Object, view_proj: glam::DMat4) -> crate::Result<Self> {
+    pub fn new(
+        o: &Object,
+        view_proj: glam::DMat4,
+        scene: &crate::Scene,
+        opts: &crate::RenderOptions,
+    ) -> crate::Result<Self> {
         let params = SurfaceParams::new(&o.material);
         let nm = o.normal_matrix()?;
+        // World bounding sphere: the Frobenius norm bounds the stretch.
+        let (c, r) = o.mesh.bounding_sphere();
+        let centre = o.model.transform_point3(c.as_dvec3());
+        let m = o.model.matrix3;
+        let stretch =
+            (m.x_axis.length_squared() + m.y_axis.length_squared() + m.z_axis.length_squared())
+                .sqrt();
+        let radius = r as f64 * stretch;
+        let visible = !opts.skips.outside_objects
+            || frustum_planes(view_proj)
+                .iter()
+                .all(|p| p.truncate().dot(centre) + p.w >= -radius);
+        let cam = &scene.camera;
+        let depth = (centre - cam.eye).dot(cam.basis().2);
+        let hidden_backs =
+            opts.skips.hidden_back_faces && depth - radius > cam.near && o.mesh.is_closed();
+        let lobe = if opts.skips.specialize_materials {
+            params.lobe()
+        } else {
+            // The general lobe even where ks = 0 (its term is then 0·x = 0).
+            match o.material.specular {
+                crate::SpecularModel::Phong => lobe::PHONG,
+                crate::SpecularModel::Blinn => lobe::BLINN,
+            }
+        };
         Ok(ObjectUniforms {
             params,
-            lobe: params.lobe(),
+            lobe,
+            visible,
+            cull_back: opts.cull == crate::Cull::Back || hidden_backs,
             model: o.model,
             mvp: (view_proj * glam::DMat4::from(o.model)).as_mat4(),
             normal_matrix: nm.as_mat3(),
@@ -63,15 +115,28 @@ pub(crate) trait Mode: Sync {
         object: Vec3,
     ) -> Varyings;
 
-    /// Linear colour of a pixel, clamped, from interpolated varyings. `LOBE`
-    /// agrees with `o.lobe`.
-    fn fragment<const LOBE: u8>(l: &Lighting, o: &ObjectUniforms, v: &Varyings, face: Vec3)
-        -> Vec3;
+    /// Linear colour of one pixel or eight ([`Real`]), clamped, from
+    /// interpolated varyings. `LOBE` agrees with `o.lobe`.
+    fn fragment<R: Real, const LOBE: u8>(
+        l: &Lighting,
+        o: &ObjectUniforms,
+        v: &[R; MAX_VARYINGS],
+        face: V3<R>,
+    ) -> V3<R>;
 }
 
 #[inline(always)]
-fn v3(v: &Varyings, at: usize) -> Vec3 {
-    Vec3::new(v[at], v[at + 1], v[at + 2])
+fn v3<R: Real>(v: &[R; MAX_VARYINGS], at: usize) -> V3<R> {
+    V3::new(v[at], v[at + 1], v[at + 2])
+}
+
+/// `m · v` for a glam matrix and lanes.
+#[inline(always)]
+fn mat3_mul<R: Real>(m: &Mat3, v: V3<R>) -> V3<R> {
+    V3::splat(m.x_axis)
+        .scale(v.x)
+        .add(V3::splat(m.y_axis).scale(v.y))
+        .add(V3::splat(m.z_axis).scale(v.z))
 }
 
 #[inline(always)]
@@ -96,13 +161,13 @@ impl Mode for Flat {
         pack(world, Vec3::ZERO)
     }
     #[inline(always)]
-    fn fragment<const LOBE: u8>(
+    fn fragment<R: Real, const LOBE: u8>(
         l: &Lighting,
         o: &ObjectUniforms,
-        v: &Varyings,
-        face: Vec3,
-    ) -> Vec3 {
-        shade_lobe::<LOBE>(&o.params, l, v3(v, 0), face)
+        v: &[R; MAX_VARYINGS],
+        face: V3<R>,
+    ) -> V3<R> {
+        shade_lanes::<R, LOBE>(&o.params, l, v3(v, 0), face)
     }
 }
 
@@ -114,7 +179,12 @@ impl Mode for Gouraud {
         pack(shade(&o.params, l, world, normal), Vec3::ZERO)
     }
     #[inline(always)]
-    fn fragment<const LOBE: u8>(_: &Lighting, _: &ObjectUniforms, v: &Varyings, _: Vec3) -> Vec3 {
+    fn fragment<R: Real, const LOBE: u8>(
+        _: &Lighting,
+        _: &ObjectUniforms,
+        v: &[R; MAX_VARYINGS],
+        _: V3<R>,
+    ) -> V3<R> {
         v3(v, 0)
     }
 }
@@ -127,10 +197,15 @@ impl Mode for Phong {
         pack(world, normal)
     }
     #[inline(always)]
-    fn fragment<const LOBE: u8>(l: &Lighting, o: &ObjectUniforms, v: &Varyings, _: Vec3) -> Vec3 {
+    fn fragment<R: Real, const LOBE: u8>(
+        l: &Lighting,
+        o: &ObjectUniforms,
+        v: &[R; MAX_VARYINGS],
+        _: V3<R>,
+    ) -> V3<R> {
         // Interpolated unit vectors are shorter than unit: renormalize.
-        let n = v3(v, 3).normalize_or(Vec3::Z);
-        shade_lobe::<LOBE>(&o.params, l, v3(v, 0), n)
+        let n = v3(v, 3).normalize_or(V3::splat(Vec3::Z));
+        shade_lanes::<R, LOBE>(&o.params, l, v3(v, 0), n)
     }
 }
 
@@ -142,16 +217,27 @@ impl Mode for Exact {
         pack(world, object)
     }
     #[inline(always)]
-    fn fragment<const LOBE: u8>(l: &Lighting, o: &ObjectUniforms, v: &Varyings, _: Vec3) -> Vec3 {
+    fn fragment<R: Real, const LOBE: u8>(
+        l: &Lighting,
+        o: &ObjectUniforms,
+        v: &[R; MAX_VARYINGS],
+        _: V3<R>,
+    ) -> V3<R> {
         let p = v3(v, 3);
-        // The render entry point refuses `exact` without a surface.
+        // The gradients of `Surface::gradient`, in f32 lanes. The render
+        // entry point refuses `exact` without a surface.
         let grad = match o.surface {
             Some(Surface::Sphere) => p,
-            Some(s) => s.gradient(p.as_dvec3()).as_vec3(),
-            None => DVec3::Z.as_vec3(),
+            Some(Surface::Torus { major, minor }) => {
+                let (r2, q2) = ((major * major) as f32, (minor * minor) as f32);
+                let k = p.dot(p) + R::splat(r2 - q2);
+                let radial = V3::new(p.x, R::splat(0.0), p.z).scale(R::splat(8.0 * r2));
+                p.scale(R::splat(4.0) * k).sub(radial)
+            }
+            Some(Surface::Plane { .. }) | None => V3::splat(Vec3::Y),
         };
-        let n = (o.normal_matrix * grad).normalize_or(Vec3::Z);
-        shade_lobe::<LOBE>(&o.params, l, v3(v, 0), n)
+        let n = mat3_mul(&o.normal_matrix, grad).normalize_or(V3::splat(Vec3::Z));
+        shade_lanes::<R, LOBE>(&o.params, l, v3(v, 0), n)
     }
 }
 
@@ -166,23 +252,28 @@ impl Mode for Coverage {
         [0.0; MAX_VARYINGS]
     }
     #[inline(always)]
-    fn fragment<const LOBE: u8>(_: &Lighting, _: &ObjectUniforms, _: &Varyings, _: Vec3) -> Vec3 {
-        Vec3::ONE
+    fn fragment<R: Real, const LOBE: u8>(
+        _: &Lighting,
+        _: &ObjectUniforms,
+        _: &[R; MAX_VARYINGS],
+        _: V3<R>,
+    ) -> V3<R> {
+        V3::splat(Vec3::ONE)
     }
 }
 
 /// Runs a fragment with the lobe chosen at run time, for bands whose
 /// objects do not share one lobe.
 #[inline(always)]
-pub(crate) fn fragment_dyn<M: Mode>(
+pub(crate) fn fragment_dyn<M: Mode, R: Real>(
     l: &Lighting,
     o: &ObjectUniforms,
-    v: &Varyings,
-    face: Vec3,
-) -> Vec3 {
+    v: &[R; MAX_VARYINGS],
+    face: V3<R>,
+) -> V3<R> {
     match o.lobe {
-        lobe::NONE => M::fragment::<{ lobe::NONE }>(l, o, v, face),
-        lobe::PHONG => M::fragment::<{ lobe::PHONG }>(l, o, v, face),
-        _ => M::fragment::<{ lobe::BLINN }>(l, o, v, face),
+        lobe::NONE => M::fragment::<R, { lobe::NONE }>(l, o, v, face),
+        lobe::PHONG => M::fragment::<R, { lobe::PHONG }>(l, o, v, face),
+        _ => M::fragment::<R, { lobe::BLINN }>(l, o, v, face),
     }
 }

@@ -61,13 +61,13 @@ use crate::render::Cull;
 #[derive(Debug, Clone, Default, Deserialize, Serialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct SceneFile {
-    /// Image width in pixels [512].
+    /// Image width in pixels (default `512`).
     pub width: Option<u32>,
-    /// Image height in pixels [512].
+    /// Image height in pixels (default `512`).
     pub height: Option<u32>,
-    /// Linear RGB background [0, 0, 0].
+    /// Linear RGB background (default `0, 0, 0`).
     pub background: Option<[f64; 3]>,
-    /// Back-face culling: "none" or "back" ["none"].
+    /// Back-face culling: "none" or "back" (default `"none"`).
     pub cull: Option<String>,
     /// The camera.
     #[serde(default)]
@@ -87,17 +87,17 @@ pub struct SceneFile {
 #[derive(Debug, Clone, Default, Deserialize, Serialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct CameraDesc {
-    /// Camera position [0, 0, 3].
+    /// Camera position (default `0, 0, 3`).
     pub eye: Option<[f64; 3]>,
-    /// Point looked at [0, 0, 0].
+    /// Point looked at (default `0, 0, 0`).
     pub target: Option<[f64; 3]>,
-    /// Up direction [0, 1, 0].
+    /// Up direction (default `0, 1, 0`).
     pub up: Option<[f64; 3]>,
-    /// Vertical field of view in degrees [45].
+    /// Vertical field of view in degrees (default `45`).
     pub fov: Option<f64>,
-    /// Near clip distance [0.1].
+    /// Near clip distance (default `0.1`).
     pub near: Option<f64>,
-    /// Far clip distance [100].
+    /// Far clip distance (default `100`).
     pub far: Option<f64>,
 }
 
@@ -109,14 +109,14 @@ pub enum LightDesc {
     Directional {
         /// Direction toward the light.
         direction: [f64; 3],
-        /// Linear RGB colour [1, 1, 1].
+        /// Linear RGB colour (default `1, 1, 1`).
         color: Option<[f64; 3]>,
     },
     /// `type = "point"`.
     Point {
         /// World position.
         position: [f64; 3],
-        /// Linear RGB colour [1, 1, 1].
+        /// Linear RGB colour (default `1, 1, 1`).
         color: Option<[f64; 3]>,
     },
 }
@@ -125,15 +125,15 @@ pub enum LightDesc {
 #[derive(Debug, Clone, Default, Deserialize, Serialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct ObjectDesc {
-    /// Mesh spec or OBJ path ["sphere:16x8"].
+    /// Mesh spec or OBJ path (default `"sphere:16x8"`).
     pub mesh: Option<String>,
-    /// Translation [0, 0, 0].
+    /// Translation (default `0, 0, 0`).
     pub translate: Option<[f64; 3]>,
-    /// Rotation in degrees about x, then y, then z [0, 0, 0].
+    /// Rotation in degrees about x, then y, then z (default `0, 0, 0`).
     pub rotate: Option<[f64; 3]>,
     /// Scale [1, 1, 1]; no component may be 0.
     pub scale: Option<[f64; 3]>,
-    /// "exact", "uniform", "area" or "angle" ["exact"].
+    /// "exact", "uniform", "area" or "angle" (default `"exact"`).
     pub vertex_normals: Option<String>,
     /// The material.
     #[serde(default)]
@@ -144,17 +144,17 @@ pub struct ObjectDesc {
 #[derive(Debug, Clone, Default, Deserialize, Serialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct MaterialDesc {
-    /// Linear RGB albedo in [0, 1] [0.8, 0.2, 0.2].
+    /// Linear RGB albedo, components in 0..=1 (default `0.8, 0.2, 0.2`).
     pub albedo: Option<[f64; 3]>,
-    /// Ambient factor [0.05].
+    /// Ambient factor (default `0.05`).
     pub ambient: Option<f64>,
-    /// Diffuse factor [1].
+    /// Diffuse factor (default `1`).
     pub kd: Option<f64>,
-    /// Specular factor [0.5].
+    /// Specular factor (default `0.5`).
     pub ks: Option<f64>,
-    /// Specular exponent [64].
+    /// Specular exponent (default `64`).
     pub shininess: Option<f64>,
-    /// "phong" or "blinn" ["phong"].
+    /// "phong" or "blinn" (default `"phong"`).
     pub specular: Option<String>,
 }
 

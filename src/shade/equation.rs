@@ -4,6 +4,8 @@
 
 use glam::Vec3;
 
+use super::lanes::{Real, V3};
+
 use crate::scene::{Light, Material, Scene, SpecularModel};
 
 /// A light reduced to what the equation needs.
@@ -113,33 +115,52 @@ pub(crate) fn shade_lobe<const LOBE: u8>(
     p: Vec3,
     n: Vec3,
 ) -> Vec3 {
+    shade_lanes::<f32, LOBE>(s, lighting, V3::from_vec3(p), V3::from_vec3(n)).vec3()
+}
+
+/// The equation on one pixel or eight at once ([`Real`]): the single
+/// implementation every mode and the reference use.
+#[inline(always)]
+pub(crate) fn shade_lanes<R: Real, const LOBE: u8>(
+    s: &SurfaceParams,
+    lighting: &Lighting,
+    p: V3<R>,
+    n: V3<R>,
+) -> V3<R> {
+    let zero = V3::splat(Vec3::ZERO);
     let v = if LOBE == lobe::NONE {
-        Vec3::ZERO
+        zero
     } else {
-        (lighting.eye - p).normalize_or_zero()
+        V3::splat(lighting.eye).sub(p).normalize_or(zero)
     };
-    let mut c = s.ambient;
+    let mut c = V3::splat(s.ambient);
     for light in &lighting.lights {
         let (l, color) = match *light {
-            LightF::Directional { l, color } => (l, color),
-            LightF::Point { position, color } => ((position - p).normalize_or_zero(), color),
+            LightF::Directional { l, color } => (V3::splat(l), color),
+            LightF::Point { position, color } => {
+                (V3::splat(position).sub(p).normalize_or(zero), color)
+            }
         };
         let ndl = n.dot(l);
-        if ndl <= 0.0 {
-            // Neither diffuse nor specular light from behind the surface.
-            continue;
-        }
-        let mut k = s.diffuse * ndl;
+        let mut k = V3::splat(s.diffuse).scale(ndl);
         if LOBE != lobe::NONE {
             let cos = if LOBE == lobe::PHONG {
-                (2.0 * ndl * n - l).dot(v)
+                n.scale(ndl + ndl).sub(l).dot(v)
             } else {
-                n.dot((l + v).normalize_or_zero())
+                n.dot(l.add(v).normalize_or(zero))
             };
-            // max(0, cos)^s, with 0^0 = 1 as the formula says.
-            k += Vec3::splat(s.ks * cos.max(0.0).powf(s.shininess));
+            // max(0, cos)^s; rounding can put cos a hair above 1.
+            let spec =
+                R::splat(s.ks) * cos.max(R::splat(0.0)).min(R::splat(1.0)).pow01(s.shininess);
+            k = k.add(V3::new(spec, spec, spec));
         }
-        c += color * k;
+        // Neither diffuse nor specular light from behind the surface.
+        let lit = c.add(V3::splat(color).mul(k));
+        c = V3::new(
+            ndl.if_positive(lit.x, c.x),
+            ndl.if_positive(lit.y, c.y),
+            ndl.if_positive(lit.z, c.z),
+        );
     }
-    c.clamp(Vec3::ZERO, Vec3::ONE)
+    c.saturate()
 }

@@ -1,6 +1,7 @@
 //! Shading: the CONVENTIONS.md lighting equation and sRGB encoding.
 
 pub(crate) mod equation;
+pub(crate) mod lanes;
 mod srgb;
 
 pub use equation::{shade, Lighting, SurfaceParams};

@@ -60,12 +60,14 @@ fn thresholds() -> &'static [u32; 255] {
     })
 }
 
-/// A lookup from the top bits of a float in [0, 1] to the first level it can
-/// have, so that at most a few threshold comparisons remain.
+/// A lookup from the top bits of a float in [0, 1]: each bucket of
+/// 2¹⁵ consecutive bit patterns holds at most one decision threshold (the
+/// levels are never that dense), so a bucket's level is its lowest level
+/// plus one comparison.
 struct Table {
-    thresholds: [f32; 256],
-    /// Indexed by `bits >> SHIFT`; the lowest level of any float in the bucket.
-    start: Vec<u8>,
+    /// Per bucket: the lowest level of any float in it, and the threshold
+    /// inside it to the next level (infinity where there is none).
+    buckets: Vec<(f32, u8)>,
 }
 
 const SHIFT: u32 = 15;
@@ -74,34 +76,53 @@ fn table() -> &'static Table {
     static T: OnceLock<Table> = OnceLock::new();
     T.get_or_init(|| {
         let th = thresholds();
-        let mut thresholds = [f32::INFINITY; 256];
-        for k in 0..255 {
-            thresholds[k] = f32::from_bits(th[k]);
+        let n = (1.0f32.to_bits() >> SHIFT) as usize + 1;
+        let mut buckets = Vec::with_capacity(n);
+        for b in 0..n as u32 {
+            let (lo, hi) = (b << SHIFT, ((b + 1) << SHIFT) - 1);
+            let level = encode_srgb8_exact(f32::from_bits(lo));
+            // The threshold of level + 1, if it falls inside this bucket.
+            let next = th
+                .get(level as usize)
+                .copied()
+                .filter(|&t| t > lo && t <= hi)
+                .map_or(f32::INFINITY, f32::from_bits);
+            debug_assert!(
+                th.get(level as usize + 1).is_none_or(|&t| t > hi),
+                "two thresholds in bucket {b}"
+            );
+            buckets.push((next, level));
         }
-        let buckets = (1.0f32.to_bits() >> SHIFT) as usize + 1;
-        let start = (0..buckets)
-            .map(|b| encode_srgb8_exact(f32::from_bits((b as u32) << SHIFT)))
-            .collect();
-        Table { thresholds, start }
+        Table { buckets }
     })
 }
 
-/// Bit-exact, table-driven equivalent of [`encode_srgb8_exact`].
+/// Bit-exact, table-driven equivalent of [`encode_srgb8_exact`]: one load
+/// and one comparison.
 #[inline]
 pub fn encode_srgb8(c: f32) -> u8 {
-    let t = table();
     // NaN, negatives and -0.0 → 0; above 1 → 1.
     let c = if c > 0.0 { c.min(1.0) } else { 0.0 };
-    let mut level = t.start[(c.to_bits() >> SHIFT) as usize];
-    while c >= t.thresholds[level as usize] {
-        level += 1;
-    }
-    level
+    let (next, level) = table().buckets[(c.to_bits() >> SHIFT) as usize];
+    level + (c >= next) as u8
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn no_bucket_holds_two_thresholds() {
+        let th = thresholds();
+        for w in th.windows(2) {
+            assert!(
+                w[0] >> SHIFT < w[1] >> SHIFT,
+                "thresholds {:e} and {:e} share a bucket",
+                f32::from_bits(w[0]),
+                f32::from_bits(w[1])
+            );
+        }
+    }
 
     #[test]
     fn table_equals_formula_at_every_threshold_and_neighbours() {

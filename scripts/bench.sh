@@ -1,0 +1,325 @@
+#!/usr/bin/env bash
+# Side-by-side frame times: shadelab vs Mesa llvmpipe (glref) vs euc (eucref),
+# in one run, interleaved, on the same machine.
+#
+# usage: scripts/bench.sh [--quick] [--repeats R] [--frames N] [--warmup N]
+#                         [--only main,tris,res,skips] [--no-peers]
+#                         [--out FILE.md] [--results FILE.jsonl] [--scratch DIR]
+#
+#   --quick        smoke test: 1 repeat, 5 frames, 1 warm-up frame
+#   --repeats R    runs of every configuration, interleaved A B C A B C … [3]
+#   --frames N     timed frames per run [20];  --warmup N  untimed frames [3]
+#   --only LIST    sections to run (comma-separated) [main,tris,res,skips]
+#   --no-peers     shadelab only, even if ../shared/tools exists
+#   --out FILE     also write the markdown tables to FILE
+#   --results FILE raw JSON lines [target/bench/results-DATE.jsonl]
+#   --scratch DIR  peer builds, OBJs, scene files [target/bench-scratch]
+#
+# Environment: GLREF=/path/to/glref and EUCREF=/path/to/eucref use prebuilt
+# peers instead of building copies of ../shared/tools/{glref,eucref};
+# BENCH_SHARED=DIR replaces ../shared (tools/ and meshes/).
+#
+# Sections:
+#   main   (a) 1920x1080 sphere:256x128 phong, (b) gouraud, (c) 1920x1080
+#          sphere:1024x512 phong, (d) 512x512 Stanford bunny phong; shadelab
+#          1/2 threads, llvmpipe LP_NUM_THREADS=1/2, euc 1 thread.
+#   tris   1920x1080 phong, 2 threads, sphere:16x8 … sphere:1024x512.
+#   res    sphere:256x128 phong, 2 threads, 256x256 … 3840x2160.
+#   skips  shadelab, 1 thread, 1920x1080 sphere:256x128: one sphere vs ten
+#          overlapping spheres back-to-front / front-to-back, ks 0 vs 0.5,
+#          gouraud vs phong.
+# Each table cell is the median over the repeats of each run's median frame.
+set -euo pipefail
+
+ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
+cd "$ROOT"
+
+REPEATS=3
+FRAMES=20
+WARMUP=3
+ONLY=main,tris,res,skips
+PEERS=1
+OUT=
+RESULTS=
+SCRATCH=$ROOT/target/bench-scratch
+
+die() {
+    echo "bench.sh: $*" >&2
+    exit 1
+}
+need_arg() { [[ $# -ge 2 && -n $2 ]] || die "$1 needs a value"; }
+while [[ $# -gt 0 ]]; do
+    case $1 in
+    --quick)
+        REPEATS=1 FRAMES=5 WARMUP=1
+        shift
+        ;;
+    --repeats) need_arg "$@"; REPEATS=$2; shift 2 ;;
+    --frames) need_arg "$@"; FRAMES=$2; shift 2 ;;
+    --warmup) need_arg "$@"; WARMUP=$2; shift 2 ;;
+    --only) need_arg "$@"; ONLY=$2; shift 2 ;;
+    --no-peers) PEERS=0; shift ;;
+    --out) need_arg "$@"; OUT=$2; shift 2 ;;
+    --results) need_arg "$@"; RESULTS=$2; shift 2 ;;
+    --scratch) need_arg "$@"; SCRATCH=$2; shift 2 ;;
+    -h | --help)
+        sed -n '2,/^set -euo/p' "$0" | sed '$d' | sed 's/^# \{0,1\}//'
+        exit 0
+        ;;
+    *) die "unknown option $1 (see --help)" ;;
+    esac
+done
+for v in REPEATS FRAMES; do
+    [[ ${!v} =~ ^[1-9][0-9]*$ ]] || die "${v,,} must be a positive integer"
+done
+[[ $WARMUP =~ ^[0-9]+$ ]] || die "warmup must be a non-negative integer"
+[[ $WARMUP -ge 1 ]] || echo "bench.sh: note: --warmup 0 times llvmpipe's shader JIT" >&2
+has() { [[ ,$ONLY, == *,$1,* ]]; }
+for s in ${ONLY//,/ }; do
+    case $s in main | tris | res | skips) ;; *) die "unknown section $s" ;; esac
+done
+
+# Only the main table and the curves use the peers.
+has main || has tris || has res || PEERS=0
+for tool in cargo python3 timeout; do
+    command -v "$tool" >/dev/null || die "$tool not found"
+done
+
+mkdir -p "$SCRATCH" "$ROOT/target/bench"
+SCRATCH=$(cd "$SCRATCH" && pwd)
+RESULTS=${RESULTS:-$ROOT/target/bench/results-$(date +%Y%m%d-%H%M%S).jsonl}
+: >"$RESULTS"
+LOGDIR=$SCRATCH/logs
+mkdir -p "$LOGDIR"
+T0=$SECONDS
+
+# ---------------------------------------------------------------- builds
+echo "== building shadelab (release)" >&2
+if ! cargo build --release --bin shadelab >"$LOGDIR/shadelab-build.log" 2>&1; then
+    tail -n 30 "$LOGDIR/shadelab-build.log" >&2
+    die "shadelab build failed (log: $LOGDIR/shadelab-build.log)"
+fi
+SHADELAB=$ROOT/target/release/shadelab
+[[ -x $SHADELAB ]] || die "$SHADELAB missing after the build"
+
+SHARED=${BENCH_SHARED:-$ROOT/../shared}
+GLREF=${GLREF:-}
+EUCREF=${EUCREF:-}
+UVSPHERE=
+if [[ $PEERS == 1 ]]; then
+    if [[ -z $GLREF || -z $EUCREF ]]; then
+        if [[ -d $SHARED/tools ]]; then
+            mkdir -p "$SCRATCH/peers"
+            for t in glref eucref; do
+                [[ -d $SHARED/tools/$t ]] || continue
+                # cp -a keeps mtimes, so make/cargo rebuild only on change;
+                # the originals are read-only.
+                chmod -R u+w "$SCRATCH/peers/$t" 2>/dev/null || true
+                cp -a "$SHARED/tools/$t" "$SCRATCH/peers/"
+                chmod -R u+w "$SCRATCH/peers/$t"
+            done
+            if [[ -z $GLREF && -d $SCRATCH/peers/glref ]]; then
+                echo "== building glref (llvmpipe) from ../shared/tools/glref in $SCRATCH/peers" >&2
+                if make -s -C "$SCRATCH/peers/glref" >"$LOGDIR/glref-build.log" 2>&1; then
+                    GLREF=$SCRATCH/peers/glref/glref
+                else
+                    echo "bench.sh: glref build failed (see $LOGDIR/glref-build.log); skipping llvmpipe" >&2
+                fi
+            fi
+            if [[ -z $EUCREF && -d $SCRATCH/peers/eucref ]]; then
+                echo "== building eucref (euc) from ../shared/tools/eucref in $SCRATCH/peers" >&2
+                if (cd "$SCRATCH/peers/eucref" && cargo build --release --quiet) \
+                    >"$LOGDIR/eucref-build.log" 2>&1; then
+                    EUCREF=$SCRATCH/peers/eucref/target/release/eucref
+                else
+                    echo "bench.sh: eucref build failed (see $LOGDIR/eucref-build.log); skipping euc" >&2
+                fi
+            fi
+        else
+            echo "== ../shared/tools is missing: no peers (llvmpipe, euc); shadelab only" >&2
+        fi
+    fi
+    for f in "$SCRATCH/peers/glref/uvsphere.py" "$SHARED/tools/glref/uvsphere.py" \
+        "$(dirname "${GLREF:-/nonexistent}")/uvsphere.py"; do
+        if [[ -f $f ]]; then
+            UVSPHERE=$f
+            break
+        fi
+    done
+    if [[ -n $GLREF || -n $EUCREF ]] && [[ -z $UVSPHERE ]]; then
+        echo "bench.sh: uvsphere.py not found: no sphere OBJs, so no peers" >&2
+        GLREF= EUCREF=
+    fi
+else
+    GLREF= EUCREF=
+    echo "== no peers needed or wanted: shadelab only" >&2
+fi
+for v in GLREF EUCREF; do
+    if [[ -n ${!v} && ! -x ${!v} ]]; then
+        echo "bench.sh: ${!v} is not executable; skipping it" >&2
+        printf -v "$v" ''
+    fi
+done
+echo "== peers: llvmpipe ${GLREF:-(none)}, euc ${EUCREF:-(none)}" >&2
+
+BUNNY=$SHARED/meshes/models/stanford-bunny/stanford-bunny.obj
+[[ -f $BUNNY ]] || {
+    BUNNY=
+    echo "== the Stanford bunny (../shared/meshes) is missing: case (d) skipped" >&2
+}
+
+# ---------------------------------------------------------------- inputs
+sphere_obj() { # S R -> path of the OBJ (generated once, cached)
+    local f=$SCRATCH/sphere$1x$2.obj
+    if [[ ! -s $f ]]; then
+        python3 "$UVSPHERE" "$1" "$2" "$f.tmp" >/dev/null 2>&1 || die "uvsphere.py $1 $2 failed"
+        mv "$f.tmp" "$f"
+    fi
+    echo "$f"
+}
+scene_toml() { # NAME ORDER(one|b2f|f2b) -> ten (or one) overlapping spheres
+    local f=$SCRATCH/$1.toml z zs
+    case $2 in
+    one) zs=0 ;;
+    b2f) zs="-9 -8 -7 -6 -5 -4 -3 -2 -1 0" ;; # nearest drawn last: all shaded
+    f2b) zs="0 -1 -2 -3 -4 -5 -6 -7 -8 -9" ;; # nearest first: depth test rejects
+    esac
+    {
+        echo "# generated by scripts/bench.sh: sphere:256x128 at z = $zs (camera at z = 3)"
+        echo "width = 1920"
+        echo "height = 1080"
+        for z in $zs; do
+            printf '\n[[object]]\nmesh = "sphere:256x128"\ntranslate = [0, 0, %s]\nscale = [1, 1, 1]\n' "$z"
+        done
+    } >"$f"
+    echo "$f"
+}
+
+# ---------------------------------------------------------------- runner
+N_RUN=0
+N_FAIL=0
+# run SECTION CASE TOOL THREADS CMD... : one run, one JSON line in $RESULTS.
+run() {
+    local section=$1 case=$2 tool=$3 threads=$4 rep=$5
+    shift 5
+    local log=$LOGDIR/$section-$case-$tool-t$threads-r$rep
+    local out pixels load rc=0
+    load=$(cut -d' ' -f1 /proc/loadavg 2>/dev/null || echo null)
+    timeout 900 "$@" >"$log.out" 2>"$log.err" || rc=$?
+    out=$(grep '^{' "$log.out" | tail -n 1 || true)
+    N_RUN=$((N_RUN + 1))
+    if [[ $rc -ne 0 || -z $out ]]; then
+        N_FAIL=$((N_FAIL + 1))
+        echo "bench.sh: FAILED (exit $rc): $section/$case $tool t$threads: $*" >&2
+        tail -n 5 "$log.err" | sed 's/^/    /' >&2
+        out=null
+    fi
+    pixels=$(sed -n 's/.*(\([0-9]*\) pixels shaded).*/\1/p' "$log.err" | tail -n 1)
+    printf '{"section":"%s","case":"%s","tool":"%s","threads":%s,"rep":%s,"pixels_shaded":%s,"load1":%s,"out":%s}\n' \
+        "$section" "$case" "$tool" "$threads" "$rep" "${pixels:-null}" "$load" "$out" >>"$RESULTS"
+    printf '  %-6s %-22s %-9s t%s r%s  %s ms\n' "$section" "$case" "$tool" "$threads" "$rep" \
+        "$(sed -n 's/.*"\(frame\|draw\)_ms_median":\([0-9.]*\).*/\2/p' <<<"$out")" >&2
+}
+SL=(bench --frames "$FRAMES" --warmup "$WARMUP")
+GL=(--require-llvmpipe --frames "$FRAMES" --warmup "$WARMUP")
+EU=(--frames "$FRAMES" --warmup "$WARMUP")
+shadelab() { # section case threads shading args...
+    run "$1" "$2" shadelab "$3" "$rep" "$SHADELAB" "${SL[@]}" --threads "$3" --shading "$4" "${@:5}"
+}
+llvmpipe() { # section case threads mode args...
+    [[ -n $GLREF ]] || return 0
+    run "$1" "$2" llvmpipe "$3" "$rep" env LP_NUM_THREADS="$3" "$GLREF" "${GL[@]}" --mode "$4" "${@:5}"
+}
+euc() { # section case threads mode args...
+    [[ -n $EUCREF ]] || return 0
+    run "$1" "$2" euc "$3" "$rep" "$EUCREF" "${EU[@]}" --threads "$3" --mode "$4" "${@:5}"
+}
+
+{
+    echo "# shadelab benchmark run $(date -u +%Y-%m-%dT%H:%M:%SZ)"
+    echo "commit $(git -C "$ROOT" rev-parse --short HEAD 2>/dev/null || echo '?')$(git -C "$ROOT" diff --quiet 2>/dev/null || echo ' (dirty)'), $(rustc --version)"
+    echo "cpu: $(sed -n 's/^model name[[:space:]]*: //p' /proc/cpuinfo | head -n 1), $(nproc) logical cpus"
+    echo "repeats $REPEATS, frames $FRAMES, warm-up $WARMUP; llvmpipe: ${GLREF:-none}; euc: ${EUCREF:-none}"
+} >"$SCRATCH/header.txt"
+
+# ---------------------------------------------------------------- main table
+if has main; then
+    echo "== main table (interleaved, $REPEATS repeat(s))" >&2
+    if [[ -n $GLREF || -n $EUCREF ]]; then
+        S256=$(sphere_obj 256 128)
+        S1024=$(sphere_obj 1024 512)
+    fi
+    HD=(--width 1920 --height 1080)
+    BV=(--width 512 --height 512 --eye 0,0.1,0.25 --target -0.02,0.1,0 --fov 40)
+    for c in a b c d; do
+        case $c in
+        a) mode=phong SMESH=(--mesh sphere:256x128 "${HD[@]}") PMESH=(--obj "${S256:-}" "${HD[@]}") ;;
+        b) mode=gouraud SMESH=(--mesh sphere:256x128 "${HD[@]}") PMESH=(--obj "${S256:-}" "${HD[@]}") ;;
+        c) mode=phong SMESH=(--mesh sphere:1024x512 "${HD[@]}") PMESH=(--obj "${S1024:-}" "${HD[@]}") ;;
+        d)
+            [[ -n $BUNNY ]] || continue
+            mode=phong SMESH=(--mesh "$BUNNY" "${BV[@]}") PMESH=(--obj "$BUNNY" "${BV[@]}")
+            ;;
+        esac
+        for rep in $(seq 1 "$REPEATS"); do
+            shadelab main "$c" 1 "$mode" "${SMESH[@]}"
+            shadelab main "$c" 2 "$mode" "${SMESH[@]}"
+            llvmpipe main "$c" 1 "$mode" "${PMESH[@]}"
+            llvmpipe main "$c" 2 "$mode" "${PMESH[@]}"
+            euc main "$c" 1 "$mode" "${PMESH[@]}"
+        done
+    done
+fi
+
+# ---------------------------------------------------------------- scaling
+if has tris; then
+    echo "== frame time vs triangle count (1920x1080 phong, 2 threads)" >&2
+    for sr in 16x8 32x16 64x32 128x64 256x128 512x256 1024x512; do
+        obj=
+        [[ -z $GLREF ]] || obj=$(sphere_obj "${sr%x*}" "${sr#*x}")
+        for rep in $(seq 1 "$REPEATS"); do
+            shadelab tris "$sr" 2 phong --mesh "sphere:$sr" --width 1920 --height 1080
+            llvmpipe tris "$sr" 2 phong --obj "$obj" --width 1920 --height 1080
+        done
+    done
+fi
+if has res; then
+    echo "== frame time vs resolution (sphere:256x128 phong, 2 threads)" >&2
+    obj=
+    [[ -z $GLREF ]] || obj=$(sphere_obj 256 128)
+    for wh in 256x256 512x512 1280x720 1920x1080 3840x2160; do
+        for rep in $(seq 1 "$REPEATS"); do
+            shadelab res "$wh" 2 phong --mesh sphere:256x128 --width "${wh%x*}" --height "${wh#*x}"
+            llvmpipe res "$wh" 2 phong --obj "$obj" --width "${wh%x*}" --height "${wh#*x}"
+        done
+    done
+fi
+
+# ---------------------------------------------------------------- skips
+if has skips; then
+    echo "== skips (shadelab, 1920x1080 sphere:256x128, 1 thread)" >&2
+    ONE=$(scene_toml one1 one)
+    B2F=$(scene_toml ten_b2f b2f)
+    F2B=$(scene_toml ten_f2b f2b)
+    for rep in $(seq 1 "$REPEATS"); do
+        shadelab skips one_phong 1 phong --scene "$ONE"
+        shadelab skips ten_back_to_front 1 phong --scene "$B2F"
+        shadelab skips ten_front_to_back 1 phong --scene "$F2B"
+        shadelab skips one_phong_ks0 1 phong --scene "$ONE" --ks 0
+        shadelab skips one_gouraud 1 gouraud --scene "$ONE"
+        shadelab skips one_gouraud_ks0 1 gouraud --scene "$ONE" --ks 0
+    done
+fi
+
+# ---------------------------------------------------------------- report
+ELAPSED=$((SECONDS - T0))
+echo "wall time ${ELAPSED}s (builds included), $N_RUN runs, $N_FAIL failed" >>"$SCRATCH/header.txt"
+REPORT=$SCRATCH/report.md
+python3 "$ROOT/scripts/bench_report.py" --header "$SCRATCH/header.txt" "$RESULTS" >"$REPORT"
+cat "$REPORT"
+if [[ -n $OUT ]]; then
+    cp "$REPORT" "$OUT"
+    echo "== tables written to $OUT" >&2
+fi
+echo "== raw JSON lines: $RESULTS" >&2
+[[ $N_FAIL -eq 0 ]] || die "$N_FAIL of $N_RUN runs failed"

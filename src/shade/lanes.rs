@@ -1,0 +1,331 @@
+//! Numbers that are one value or eight: the lighting equation is written
+//! once, generically over [`Real`], and runs on `f32` (vertices, the
+//! reference, odd pixels) and on [`F8`], eight pixels at a time, which the
+//! compiler turns into SIMD instructions.
+//!
+//! Every operation is the same IEEE operation lane by lane (no fused
+//! multiply-adds, no approximate reciprocals), so a pixel's value does not
+//! depend on which of the two it went through, nor on the CPU.
+
+use std::ops::{Add, Mul, Sub};
+
+/// One lane or several, with the operations the lighting equation needs.
+pub(crate) trait Real:
+    Copy + Add<Output = Self> + Sub<Output = Self> + Mul<Output = Self>
+{
+    /// Every lane `x`.
+    fn splat(x: f32) -> Self;
+    /// Lane-wise square root.
+    fn sqrt(self) -> Self;
+    /// Lane-wise `1 / self`.
+    fn recip(self) -> Self;
+    /// Lane-wise maximum (`self` if equal; NaN-free inputs assumed).
+    fn max(self, o: Self) -> Self;
+    /// Lane-wise minimum.
+    fn min(self, o: Self) -> Self;
+    /// Lane-wise `if self > 0 { a } else { b }`.
+    fn if_positive(self, a: Self, b: Self) -> Self;
+    /// Lane-wise `self^e` for `self` in [0, 1] (see [`pow01`]).
+    fn pow01(self, e: f32) -> Self;
+}
+
+impl Real for f32 {
+    #[inline(always)]
+    fn splat(x: f32) -> Self {
+        x
+    }
+    #[inline(always)]
+    fn sqrt(self) -> Self {
+        f32::sqrt(self)
+    }
+    #[inline(always)]
+    fn recip(self) -> Self {
+        1.0 / self
+    }
+    #[inline(always)]
+    fn max(self, o: Self) -> Self {
+        if self >= o {
+            self
+        } else {
+            o
+        }
+    }
+    #[inline(always)]
+    fn min(self, o: Self) -> Self {
+        if self <= o {
+            self
+        } else {
+            o
+        }
+    }
+    #[inline(always)]
+    fn if_positive(self, a: Self, b: Self) -> Self {
+        if self > 0.0 {
+            a
+        } else {
+            b
+        }
+    }
+    #[inline(always)]
+    fn pow01(self, e: f32) -> Self {
+        pow01(self, e)
+    }
+}
+
+/// Lanes per [`F8`].
+pub(crate) const LANES: usize = 8;
+
+/// Eight `f32` lanes.
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[repr(C, align(32))]
+pub(crate) struct F8(pub [f32; LANES]);
+
+macro_rules! lanewise {
+    ($a:expr, $b:expr, |$x:ident, $y:ident| $e:expr) => {{
+        let (a, b) = ($a.0, $b.0);
+        let mut out = [0.0f32; LANES];
+        for i in 0..LANES {
+            let ($x, $y) = (a[i], b[i]);
+            out[i] = $e;
+        }
+        F8(out)
+    }};
+}
+
+impl Add for F8 {
+    type Output = F8;
+    #[inline(always)]
+    fn add(self, o: F8) -> F8 {
+        lanewise!(self, o, |x, y| x + y)
+    }
+}
+
+impl Sub for F8 {
+    type Output = F8;
+    #[inline(always)]
+    fn sub(self, o: F8) -> F8 {
+        lanewise!(self, o, |x, y| x - y)
+    }
+}
+
+impl Mul for F8 {
+    type Output = F8;
+    #[inline(always)]
+    fn mul(self, o: F8) -> F8 {
+        lanewise!(self, o, |x, y| x * y)
+    }
+}
+
+impl Real for F8 {
+    #[inline(always)]
+    fn splat(x: f32) -> Self {
+        F8([x; LANES])
+    }
+    #[inline(always)]
+    fn sqrt(self) -> Self {
+        lanewise!(self, self, |x, _y| x.sqrt())
+    }
+    #[inline(always)]
+    fn recip(self) -> Self {
+        lanewise!(self, self, |x, _y| 1.0 / x)
+    }
+    #[inline(always)]
+    fn max(self, o: Self) -> Self {
+        lanewise!(self, o, |x, y| Real::max(x, y))
+    }
+    #[inline(always)]
+    fn min(self, o: Self) -> Self {
+        lanewise!(self, o, |x, y| Real::min(x, y))
+    }
+    #[inline(always)]
+    fn if_positive(self, a: Self, b: Self) -> Self {
+        F8(std::array::from_fn(|i| {
+            if self.0[i] > 0.0 {
+                a.0[i]
+            } else {
+                b.0[i]
+            }
+        }))
+    }
+    #[inline(always)]
+    fn pow01(self, e: f32) -> Self {
+        F8(self.0.map(|x| pow01(x, e)))
+    }
+}
+
+/// A 3-vector of lanes.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct V3<R> {
+    pub x: R,
+    pub y: R,
+    pub z: R,
+}
+
+impl<R: Real> V3<R> {
+    #[inline(always)]
+    pub fn new(x: R, y: R, z: R) -> Self {
+        V3 { x, y, z }
+    }
+    #[inline(always)]
+    pub fn splat(v: glam::Vec3) -> Self {
+        V3::new(R::splat(v.x), R::splat(v.y), R::splat(v.z))
+    }
+    #[inline(always)]
+    pub fn dot(self, o: Self) -> R {
+        self.x * o.x + self.y * o.y + self.z * o.z
+    }
+    #[inline(always)]
+    pub fn add(self, o: Self) -> Self {
+        V3::new(self.x + o.x, self.y + o.y, self.z + o.z)
+    }
+    #[inline(always)]
+    pub fn sub(self, o: Self) -> Self {
+        V3::new(self.x - o.x, self.y - o.y, self.z - o.z)
+    }
+    #[inline(always)]
+    pub fn scale(self, k: R) -> Self {
+        V3::new(self.x * k, self.y * k, self.z * k)
+    }
+    #[inline(always)]
+    pub fn mul(self, o: Self) -> Self {
+        V3::new(self.x * o.x, self.y * o.y, self.z * o.z)
+    }
+    /// Unit length, or `fallback` where the length is zero (or not finite).
+    #[inline(always)]
+    pub fn normalize_or(self, fallback: Self) -> Self {
+        let len2 = self.dot(self);
+        let inv = len2.sqrt().recip();
+        // inv is +inf for a zero vector, NaN for NaN: neither is positive
+        // once multiplied back against a finite bound.
+        let ok = R::splat(f32::MAX) - inv;
+        V3::new(
+            ok.if_positive(self.x * inv, fallback.x),
+            ok.if_positive(self.y * inv, fallback.y),
+            ok.if_positive(self.z * inv, fallback.z),
+        )
+    }
+    /// Each component clamped to [0, 1].
+    #[inline(always)]
+    pub fn saturate(self) -> Self {
+        let (z, o) = (R::splat(0.0), R::splat(1.0));
+        V3::new(
+            self.x.max(z).min(o),
+            self.y.max(z).min(o),
+            self.z.max(z).min(o),
+        )
+    }
+}
+
+impl V3<f32> {
+    /// To glam.
+    #[inline(always)]
+    pub fn vec3(self) -> glam::Vec3 {
+        glam::Vec3::new(self.x, self.y, self.z)
+    }
+    /// From glam.
+    #[inline(always)]
+    pub fn from_vec3(v: glam::Vec3) -> Self {
+        V3::new(v.x, v.y, v.z)
+    }
+}
+
+/// `x^e` for `x` in [0, 1] and `e ≥ 0`, branch-free so that it vectorizes,
+/// within `3·10⁻⁶·x^e + 10⁻¹⁰` of `f64::powf` (tested); `0^0` is 1 and
+/// `0^e` is 0, as `powf` has them.
+///
+/// `x^e = 2^(e·log₂x)`. The logarithm: `x = m·2^k` with `m` in [√½, √2),
+/// `ln m = 2·atanh(u)` with `u = (m − 1)/(m + 1)`, `|u| ≤ 0.172`, whose odd
+/// series to `u⁹` is accurate to 10⁻⁹. The exponential: `2^y = 2^j·e^(f·ln 2)`
+/// with `j = round(y)`, `|f| ≤ ½`, Taylor to the 8th power (error 10⁻⁹),
+/// and `2^j` built from its exponent bits. Results below 2⁻¹²⁶ flush to 0.
+#[inline(always)]
+pub(crate) fn pow01(x: f32, e: f32) -> f32 {
+    let bits = x.to_bits();
+    let mut k = ((bits >> 23) & 0xff) as i32 - 127;
+    let mut m = f32::from_bits((bits & 0x007f_ffff) | 0x3f80_0000);
+    let big = m > std::f32::consts::SQRT_2;
+    m = if big { m * 0.5 } else { m };
+    k += big as i32;
+    let u = (m - 1.0) / (m + 1.0);
+    let u2 = u * u;
+    let series = 1.0 + u2 * (1.0 / 3.0 + u2 * (1.0 / 5.0 + u2 * (1.0 / 7.0 + u2 * (1.0 / 9.0))));
+    let log2x = k as f32 + 2.0 * u * series * std::f32::consts::LOG2_E;
+    let y = (e * log2x).max(-126.0);
+    let j = y.round();
+    let z = (y - j) * std::f32::consts::LN_2;
+    let p = 1.0
+        + z * (1.0
+            + z * (1.0 / 2.0
+                + z * (1.0 / 6.0
+                    + z * (1.0 / 24.0
+                        + z * (1.0 / 120.0
+                            + z * (1.0 / 720.0 + z * (1.0 / 5040.0 + z * (1.0 / 40320.0))))))));
+    let scale = f32::from_bits(((j as i32 + 127) as u32) << 23);
+    let r = if y <= -126.0 { 0.0 } else { p * scale };
+    // x = 0 (and subnormal x, whose exponent field reads as 2⁻¹²⁷): 0^e.
+    if bits < 0x0080_0000 {
+        if e == 0.0 {
+            1.0
+        } else {
+            0.0
+        }
+    } else {
+        r
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn pow01_is_accurate_over_the_range_shading_uses() {
+        let mut worst = 0.0f64;
+        for e in [0.0f32, 0.5, 1.0, 2.0, 7.3, 16.0, 64.0, 100.0, 500.0, 2000.0] {
+            for i in 0..=20_000 {
+                let x = i as f32 / 20_000.0;
+                let want = (x as f64).powf(e as f64);
+                let got = pow01(x, e) as f64;
+                if want < 1e-30 {
+                    assert!(got < 1e-29, "{x}^{e}: {got} vs {want}");
+                    continue;
+                }
+                // Relative accuracy where the value can show in 8 bits;
+                // absolute below that (the error grows with e·|log₂x|).
+                let err = (got - want).abs();
+                if want > 1e-4 {
+                    worst = worst.max(err / want);
+                }
+                assert!(
+                    err <= 3e-6 * want + 1e-10,
+                    "{x}^{e}: {got} vs {want} (rel {:e})",
+                    err / want
+                );
+            }
+        }
+        assert_eq!(pow01(0.0, 0.0), 1.0);
+        assert_eq!(pow01(0.0, 3.0), 0.0);
+        assert_eq!(pow01(1.0, 64.0), 1.0);
+        eprintln!("worst relative error {worst:e}");
+    }
+
+    #[test]
+    fn lanes_equal_scalars() {
+        let xs = [0.0f32, 1e-30, 0.1, 0.5, 0.7, 0.9, 0.999, 1.0];
+        let v = F8(xs);
+        for e in [0.0, 1.0, 64.0, 333.3] {
+            let p = v.pow01(e);
+            for (lane, x) in p.0.iter().zip(xs) {
+                assert_eq!(lane.to_bits(), pow01(x, e).to_bits());
+            }
+        }
+        let n =
+            V3::new(v, v * F8::splat(2.0), F8::splat(0.0)).normalize_or(V3::splat(glam::Vec3::Z));
+        for (i, &x) in xs.iter().enumerate() {
+            let s = V3::new(x, x * 2.0, 0.0).normalize_or(V3::from_vec3(glam::Vec3::Z));
+            assert_eq!((n.x.0[i], n.y.0[i], n.z.0[i]), (s.x, s.y, s.z));
+        }
+        // A zero vector takes the fallback.
+        assert_eq!(n.z.0[0], 1.0);
+    }
+}

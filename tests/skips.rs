@@ -1,0 +1,258 @@
+//! Every skip leaves the image unchanged, bit for bit, and really skips
+//! work (where the frame statistics can show it).
+
+use glam::{DAffine3, DQuat, DVec3};
+use shadelab::geometry::{cube, icosphere, plane, torus, uv_sphere};
+use shadelab::scene::file::SceneFile;
+use shadelab::{Light, Material, Object, RenderOptions, Renderer, Scene, Shading, Skips};
+
+const RASTER: [Shading; 4] = [
+    Shading::Flat,
+    Shading::Gouraud,
+    Shading::Phong,
+    Shading::Exact,
+];
+
+fn ten_spheres() -> Scene {
+    // Drawn back to front: each nearer sphere hides most of the last.
+    let mesh = std::sync::Arc::new(uv_sphere(48, 24).unwrap());
+    let mut s = Scene::default();
+    for k in 0..10 {
+        let z = -9.0 + k as f64;
+        s.objects.push(Object {
+            mesh: mesh.clone(),
+            model: DAffine3::from_translation(DVec3::new(0.05 * k as f64, 0.0, z)),
+            material: Material::default(),
+        });
+    }
+    s.camera.far = 30.0;
+    s
+}
+
+fn scenes() -> Vec<(&'static str, Scene)> {
+    let mut v = vec![
+        (
+            "sphere",
+            Scene::with_object(Object::new(uv_sphere(32, 16).unwrap())),
+        ),
+        ("ten spheres", ten_spheres()),
+        (
+            "torus, matte",
+            Scene::with_object(
+                Object::new(torus(32, 16).unwrap())
+                    .with_trs(DVec3::ZERO, DQuat::from_rotation_x(0.8), DVec3::ONE)
+                    .with_material(Material {
+                        ks: 0.0,
+                        ..Material::default()
+                    }),
+            ),
+        ),
+        (
+            "mirrored ellipsoid, blinn, point light",
+            Scene {
+                lights: vec![Light::Point {
+                    position: DVec3::new(2.0, 2.0, 3.0),
+                    color: glam::Vec3::ONE,
+                }],
+                ..Scene::with_object(
+                    Object::new(icosphere(3).unwrap())
+                        .with_model(DAffine3::from_scale(DVec3::new(-1.2, 0.8, 1.0)))
+                        .with_material(Material {
+                            specular: shadelab::SpecularModel::Blinn,
+                            ..Material::default()
+                        }),
+                )
+            },
+        ),
+    ];
+    // Objects off screen and a camera inside a sphere's bounds.
+    let mut off = Scene::with_object(Object::new(uv_sphere(16, 8).unwrap()));
+    off.objects.push(
+        Object::new(uv_sphere(16, 8).unwrap())
+            .with_model(DAffine3::from_translation(DVec3::new(30.0, 0.0, 0.0))),
+    );
+    off.objects.push(
+        Object::new(uv_sphere(16, 8).unwrap())
+            .with_model(DAffine3::from_translation(DVec3::new(0.0, 0.0, 10.0))),
+    );
+    v.push(("objects outside the frustum", off));
+    let mut inside = Scene::with_object(
+        Object::new(uv_sphere(32, 16).unwrap()).with_model(DAffine3::from_scale(DVec3::splat(2.0))),
+    );
+    inside.camera.eye = DVec3::new(0.0, 0.0, 0.5);
+    v.push(("eye inside a closed sphere", inside));
+    let mut cut = Scene::with_object(Object::new(cube().unwrap()));
+    cut.camera.eye = DVec3::new(0.0, 0.0, 1.05);
+    cut.camera.near = 0.2;
+    v.push(("near plane cuts a cube", cut));
+    let multi = SceneFile::load(
+        &std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/scenes/multi-object.toml"),
+    )
+    .unwrap()
+    .build()
+    .unwrap()
+    .scene;
+    v.push(("multi-object scene file", multi));
+    v.push((
+        "open plane",
+        Scene::with_object(Object::new(plane().unwrap()).with_trs(
+            DVec3::ZERO,
+            DQuat::from_rotation_x(0.9),
+            DVec3::ONE,
+        )),
+    ));
+    v
+}
+
+fn frame(scene: &Scene, mode: Shading, skips: Skips) -> (Vec<u8>, shadelab::render::FrameStats) {
+    let mut r = Renderer::new();
+    let opts = RenderOptions {
+        skips,
+        threads: 2,
+        ..RenderOptions::new(160, 120, mode)
+    };
+    let img = r.render(scene, &opts).unwrap();
+    (img.as_rgba().to_vec(), r.stats())
+}
+
+/// Each skip alone off, and all off, against all on.
+#[test]
+fn every_skip_leaves_every_image_unchanged() {
+    let variants = [
+        (
+            "hidden_back_faces",
+            Skips {
+                hidden_back_faces: false,
+                ..Skips::ALL
+            },
+        ),
+        (
+            "outside_objects",
+            Skips {
+                outside_objects: false,
+                ..Skips::ALL
+            },
+        ),
+        (
+            "deferred_shading",
+            Skips {
+                deferred_shading: false,
+                ..Skips::ALL
+            },
+        ),
+        (
+            "specialize_materials",
+            Skips {
+                specialize_materials: false,
+                ..Skips::ALL
+            },
+        ),
+        (
+            "empty_bands",
+            Skips {
+                empty_bands: false,
+                ..Skips::ALL
+            },
+        ),
+        ("all", Skips::NONE),
+    ];
+    for (name, scene) in scenes() {
+        for mode in RASTER {
+            if mode == Shading::Exact && scene.objects.iter().any(|o| o.mesh.surface().is_none()) {
+                continue;
+            }
+            let (with, _) = frame(&scene, mode, Skips::ALL);
+            for (skip, off) in variants {
+                let (without, _) = frame(&scene, mode, off);
+                assert!(
+                    with == without,
+                    "{name}, {mode}: turning off `{skip}` changed the image"
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn hidden_back_faces_halve_the_triangles_of_a_closed_mesh_seen_from_outside() {
+    let scene = Scene::with_object(Object::new(uv_sphere(32, 16).unwrap()));
+    let (_, on) = frame(&scene, Shading::Phong, Skips::ALL);
+    let (_, off) = frame(
+        &scene,
+        Shading::Phong,
+        Skips {
+            hidden_back_faces: false,
+            ..Skips::ALL
+        },
+    );
+    assert!(
+        on.triangles_setup * 10 < off.triangles_setup * 6,
+        "{on:?} vs {off:?}"
+    );
+    // Not for an open mesh, nor from inside a closed one.
+    for (name, scene) in scenes() {
+        if name == "eye inside a closed sphere" || name == "near plane cuts a cube" {
+            let (_, on) = frame(&scene, Shading::Phong, Skips::ALL);
+            let (_, off) = frame(
+                &scene,
+                Shading::Phong,
+                Skips {
+                    hidden_back_faces: false,
+                    ..Skips::ALL
+                },
+            );
+            assert_eq!(on.triangles_setup, off.triangles_setup, "{name}");
+        }
+    }
+    assert!(!plane().unwrap().is_closed());
+    for m in [
+        uv_sphere(8, 4).unwrap(),
+        icosphere(1).unwrap(),
+        torus(8, 5).unwrap(),
+        cube().unwrap(),
+    ] {
+        assert!(m.is_closed(), "{}", m.name());
+    }
+}
+
+#[test]
+fn outside_objects_cost_no_triangles() {
+    let scenes = scenes();
+    let off = &scenes
+        .iter()
+        .find(|(n, _)| *n == "objects outside the frustum")
+        .unwrap()
+        .1;
+    let (_, on) = frame(off, Shading::Phong, Skips::ALL);
+    let (_, all) = frame(
+        off,
+        Shading::Phong,
+        Skips {
+            outside_objects: false,
+            ..Skips::ALL
+        },
+    );
+    assert_eq!(on.triangles_in, 3 * 224);
+    // Only the visible sphere's front faces are set up.
+    assert!(on.triangles_setup < 224 && all.triangles_setup >= on.triangles_setup);
+}
+
+#[test]
+fn deferred_shading_shades_each_visible_pixel_once() {
+    let scene = ten_spheres();
+    let (_, deferred) = frame(&scene, Shading::Phong, Skips::ALL);
+    let (_, forward) = frame(
+        &scene,
+        Shading::Phong,
+        Skips {
+            deferred_shading: false,
+            ..Skips::ALL
+        },
+    );
+    // Back to front, every sphere passes the depth test where it is drawn.
+    // Measured: 22,248 fragments shaded forward against 8,312 pixels deferred.
+    assert!(
+        forward.pixels_shaded > 2 * deferred.pixels_shaded,
+        "{forward:?} vs {deferred:?}"
+    );
+}
