@@ -58,89 +58,56 @@ pub(crate) struct Scratch {
     ids: Vec<u32>,
 }
 
-/// Buffers reused across frames.
+/// Input triangles per setup chunk. Chunks are fixed by triangle index, not
+/// by thread, so the triangle order (which breaks depth ties) and the image
+/// do not depend on the thread count.
+const CHUNK: usize = 8192;
+
+/// The set-up triangles of one chunk of input triangles, binned per band.
+/// Triangle `k` of chunk `c` has the id `c·CHUNK + k` in the visibility
+/// buffer; the last chunk holds the clipped triangles.
 #[derive(Default)]
-pub(crate) struct FrameBuffers {
-    verts: Vec<Vert>,
-    screen: Vec<Screen>,
+struct Chunk {
     tris: Vec<Tri>,
     faces: Vec<Vec3>,
     bins: Vec<Vec<u32>>,
-    scratch: Vec<Scratch>,
+    /// Input triangles that need clipping: (object, triangle index).
+    to_clip: Vec<(u32, u32)>,
 }
 
-/// Statistics of the last frame, for tests and benchmarks.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
-pub struct FrameStats {
-    /// Triangles submitted.
-    pub triangles_in: usize,
-    /// Triangles (after clipping) that reached the bands.
-    pub triangles_setup: usize,
-    /// Pixels shaded (covered, visible).
-    pub pixels_shaded: usize,
-}
-
-struct Ctx<'a> {
-    tris: &'a [Tri],
-    verts: &'a [Vert],
-    faces: &'a [Vec3],
-    bins: &'a [Vec<u32>],
-    objects: &'a [ObjectUniforms],
-    lighting: &'a Lighting,
-    width: usize,
-    height: usize,
-    background: [u8; 4],
-    skips: super::Skips,
-}
-
-fn window(c: glam::Vec4, w: f32, h: f32) -> (glam::Vec2, f32, f32) {
-    let inv_w = 1.0 / c.w;
-    let ndc = c.truncate() * inv_w;
-    (
-        glam::Vec2::new((ndc.x + 1.0) * 0.5 * w, (1.0 - ndc.y) * 0.5 * h),
-        ndc.z * 0.5 + 0.5,
-        inv_w,
-    )
-}
-
-impl FrameBuffers {
-    fn screen_of(&self, c: glam::Vec4, clipper_ok: bool, w: f32, h: f32) -> Screen {
-        if !clipper_ok {
-            return Screen {
-                needs_clip: true,
-                ..Screen::default()
-            };
-        }
-        let (p, z, inv_w) = window(c, w, h);
-        match to_fixed(p) {
-            Some(fixed) => Screen {
-                fixed,
-                z,
-                inv_w,
-                needs_clip: false,
-            },
-            None => Screen {
-                needs_clip: true,
-                ..Screen::default()
-            },
+impl Chunk {
+    fn reset(&mut self, bands: usize) {
+        self.tris.clear();
+        self.faces.clear();
+        self.to_clip.clear();
+        self.bins.resize_with(bands, Vec::new);
+        self.bins.truncate(bands);
+        for b in &mut self.bins {
+            b.clear();
         }
     }
 
-    /// Sets up one (sub)triangle from vertex indices and bins it.
-    #[allow(clippy::too_many_arguments)]
-    fn push_tri(
-        &mut self,
-        v: [u32; 3],
-        object: u32,
-        face: u32,
-        mirrored: bool,
-        cull: Cull,
-        width: u32,
-        height: u32,
-    ) {
-        let s = v.map(|i| self.screen[i as usize]);
+    /// Sets up one (sub)triangle and bins it.
+    #[inline]
+    fn push(&mut self, at: &Placement, screen: [Screen; 3], v: [u32; 3], face: u32) {
+        let Placement {
+            base,
+            object,
+            mirrored,
+            cull,
+            size,
+        } = *at;
+        let s = screen;
+        if cull == Cull::Back {
+            // Cull before the setup: with y down, a positive cross product
+            // is clockwise on screen, a back face (a front face if mirrored).
+            let cross = (s[1].fixed - s[0].fixed).perp_dot(s[2].fixed - s[0].fixed);
+            if (cross > 0) != mirrored {
+                return;
+            }
+        }
         let Some((setup, winding)) =
-            Setup::new([s[0].fixed, s[1].fixed, s[2].fixed], width, height)
+            Setup::new([s[0].fixed, s[1].fixed, s[2].fixed], size.0, size.1)
         else {
             return;
         };
@@ -163,7 +130,7 @@ impl FrameBuffers {
         let det = d1.0 * d2.1 - d2.0 * d1.1;
         let zx = (d1.2 * d2.1 - d2.2 * d1.1) / det;
         let zy = (d2.2 * d1.0 - d1.2 * d2.0) / det;
-        let id = self.tris.len() as u32;
+        let id = base + self.tris.len() as u32;
         let tri = Tri {
             setup,
             v,
@@ -187,6 +154,135 @@ impl FrameBuffers {
     }
 }
 
+/// Where a chunk's triangles come from and go to.
+#[derive(Clone, Copy)]
+struct Placement {
+    /// Id of the chunk's first triangle.
+    base: u32,
+    object: u32,
+    mirrored: bool,
+    cull: Cull,
+    /// Viewport size.
+    size: (u32, u32),
+}
+
+/// Buffers reused across frames.
+#[derive(Default)]
+pub(crate) struct FrameBuffers {
+    verts: Vec<Vert>,
+    screen: Vec<Screen>,
+    chunks: Vec<Chunk>,
+    scratch: Vec<Scratch>,
+}
+
+/// Statistics of the last frame, for tests and benchmarks.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct FrameStats {
+    /// Triangles submitted.
+    pub triangles_in: usize,
+    /// Triangles (after culling and clipping) that reached the bands.
+    pub triangles_setup: usize,
+    /// Pixels shaded: covered and visible, or with deferred shading off,
+    /// every fragment that passed the depth test.
+    pub pixels_shaded: usize,
+}
+
+struct Ctx<'a> {
+    chunks: &'a [Chunk],
+    verts: &'a [Vert],
+    objects: &'a [ObjectUniforms],
+    lighting: &'a Lighting,
+    width: usize,
+    height: usize,
+    background: [u8; 4],
+    skips: super::Skips,
+}
+
+impl Ctx<'_> {
+    /// The chunk of a triangle id. The clipped triangles of the last chunk
+    /// may run past `CHUNK` ids; no chunk follows them.
+    #[inline(always)]
+    fn chunk_of(&self, id: u32) -> usize {
+        (id as usize / CHUNK).min(self.chunks.len() - 1)
+    }
+
+    #[inline(always)]
+    fn tri(&self, id: u32) -> &Tri {
+        let c = self.chunk_of(id);
+        &self.chunks[c].tris[id as usize - c * CHUNK]
+    }
+
+    #[inline(always)]
+    fn face(&self, id: u32, tri: &Tri) -> Vec3 {
+        self.chunks[self.chunk_of(id)].faces[tri.face as usize]
+    }
+}
+
+fn window(c: glam::Vec4, w: f32, h: f32) -> (glam::Vec2, f32, f32) {
+    let inv_w = 1.0 / c.w;
+    let ndc = c.truncate() * inv_w;
+    (
+        glam::Vec2::new((ndc.x + 1.0) * 0.5 * w, (1.0 - ndc.y) * 0.5 * h),
+        ndc.z * 0.5 + 0.5,
+        inv_w,
+    )
+}
+
+/// Window data of a clip-space vertex, or `needs_clip`.
+fn screen_of(c: glam::Vec4, inside: bool, w: f32, h: f32) -> Screen {
+    let clipped = Screen {
+        needs_clip: true,
+        ..Screen::default()
+    };
+    if !inside {
+        return clipped;
+    }
+    let (p, z, inv_w) = window(c, w, h);
+    match to_fixed(p) {
+        Some(fixed) => Screen {
+            fixed,
+            z,
+            inv_w,
+            needs_clip: false,
+        },
+        None => clipped,
+    }
+}
+
+/// The geometric normal of a triangle from its world positions (the first
+/// three varyings of flat mode), flipped back outward under a mirror.
+fn face_normal(verts: &[Vert], v: [u32; 3], mirrored: bool) -> Vec3 {
+    let w = v.map(|i| Vec3::from_slice(&verts[i as usize].var[..3]));
+    let n = (w[1] - w[0]).cross(w[2] - w[0]).normalize_or(Vec3::Z);
+    if mirrored {
+        -n
+    } else {
+        n
+    }
+}
+
+/// Runs `work` on every item, on up to `threads` threads.
+fn parallel<T: Send>(threads: usize, items: Vec<T>, work: impl Fn(T) + Sync) {
+    if threads <= 1 || items.len() <= 1 {
+        items.into_iter().for_each(work);
+        return;
+    }
+    let queue = std::sync::Mutex::new(items.into_iter());
+    let next = || queue.lock().unwrap_or_else(|e| e.into_inner()).next();
+    std::thread::scope(|s| {
+        for _ in 1..threads {
+            s.spawn(|| {
+                while let Some(item) = next() {
+                    work(item);
+                }
+            });
+        }
+        while let Some(item) = next() {
+            work(item);
+        }
+    });
+}
+
 /// Renders one frame with mode `M` into `rgba` (already sized).
 pub(crate) fn draw<M: Mode>(
     buf: &mut FrameBuffers,
@@ -205,98 +301,175 @@ pub(crate) fn draw<M: Mode>(
         .collect::<crate::Result<Vec<_>>>()?;
     let lighting = Lighting::new(scene);
     let clipper = Clipper::new(width, height);
+    let threads = super::bands::thread_count(opts.threads);
 
-    // Vertex stage: once per vertex.
-    buf.verts.clear();
-    buf.screen.clear();
+    // Vertex stage: once per vertex, in parallel slices.
     let mut bases = Vec::with_capacity(objects.len());
+    let mut total = 0usize;
     for (o, u) in scene.objects.iter().zip(&objects) {
-        bases.push(buf.verts.len() as u32);
-        if !u.visible {
-            continue;
-        }
-        let (pos, nrm) = (o.mesh.positions(), o.mesh.normals());
-        for (p, n) in pos.iter().zip(nrm) {
-            let world = u.model.transform_point3(p.as_dvec3()).as_vec3();
-            let normal = if M::NEEDS_NORMAL {
-                (u.normal_matrix * *n).normalize_or(Vec3::Z)
-            } else {
-                Vec3::ZERO
-            };
-            let clip = u.mvp * p.extend(1.0);
-            let var = M::vertex(&lighting, u, world, normal, *p);
-            buf.verts.push(Vert { clip, var });
-            let ok = clipper.inside(clip);
-            let sc = buf.screen_of(clip, ok, wf, hf);
-            buf.screen.push(sc);
+        bases.push(total as u32);
+        if u.visible {
+            total += o.mesh.positions().len();
         }
     }
-
-    // Triangle stage: reject, clip, set up, bin.
-    let bands = (height as usize).div_ceil(BAND_ROWS);
-    buf.tris.clear();
-    buf.faces.clear();
-    buf.bins.resize_with(bands, Vec::new);
-    buf.bins.truncate(bands);
-    for b in &mut buf.bins {
-        b.clear();
-    }
-    let mut triangles_in = 0;
-    let mut poly = [Vert::default(); 9];
-    for (oi, (o, u)) in scene.objects.iter().zip(&objects).enumerate() {
-        let base = bases[oi];
-        triangles_in += o.mesh.triangles().len();
-        if !u.visible {
-            continue;
-        }
-        let cull = if u.cull_back { Cull::Back } else { Cull::None };
-        for t in o.mesh.triangles() {
-            let v = t.map(|i| i + base);
-            let face = if M::NEEDS_FACE {
-                let w = v.map(|i| Vec3::from_slice(&buf.verts[i as usize].var[..3]));
-                let n = (w[1] - w[0]).cross(w[2] - w[0]).normalize_or(Vec3::Z);
-                buf.faces.push(if u.mirrored { -n } else { n });
-                buf.faces.len() as u32 - 1
-            } else {
-                0
-            };
-            if !v.iter().any(|&i| buf.screen[i as usize].needs_clip) {
-                buf.push_tri(v, oi as u32, face, u.mirrored, cull, width, height);
+    buf.verts.clear();
+    buf.verts.resize(total, Vert::default());
+    buf.screen.clear();
+    buf.screen.resize(total, Screen::default());
+    {
+        const VCHUNK: usize = 4096;
+        let mut jobs = Vec::new();
+        let (mut vrest, mut srest) = (&mut buf.verts[..], &mut buf.screen[..]);
+        for (oi, (o, u)) in scene.objects.iter().zip(&objects).enumerate() {
+            if !u.visible {
                 continue;
             }
-            let tri = v.map(|i| buf.verts[i as usize]);
-            let n = match clipper.clip([&tri[0], &tri[1], &tri[2]], &mut poly) {
-                ClipResult::Rejected => continue,
-                ClipResult::Inside => {
-                    // Inside the clip planes but off the fixed-point range
-                    // cannot happen (the guard band is inside it); be safe.
-                    continue;
-                }
-                ClipResult::Polygon(n) => n,
+            let n = o.mesh.positions().len();
+            let mut start = 0;
+            while start < n {
+                let len = VCHUNK.min(n - start);
+                let (v, vr) = vrest.split_at_mut(len);
+                let (s, sr) = srest.split_at_mut(len);
+                (vrest, srest) = (vr, sr);
+                jobs.push((oi, start, v, s));
+                start += len;
+            }
+        }
+        parallel(threads, jobs, |(oi, start, v, s)| {
+            let (o, u) = (&scene.objects[oi], &objects[oi]);
+            let (pos, nrm) = (o.mesh.positions(), o.mesh.normals());
+            for (k, (vert, sc)) in v.iter_mut().zip(s.iter_mut()).enumerate() {
+                let (p, n) = (pos[start + k], nrm[start + k]);
+                let world = u.model.transform_point3(p.as_dvec3()).as_vec3();
+                let normal = if M::NEEDS_NORMAL {
+                    (u.normal_matrix * n).normalize_or(Vec3::Z)
+                } else {
+                    Vec3::ZERO
+                };
+                let clip = u.mvp * p.extend(1.0);
+                *vert = Vert {
+                    clip,
+                    var: M::vertex(&lighting, u, world, normal, p),
+                };
+                *sc = screen_of(clip, clipper.inside(clip), wf, hf);
+            }
+        });
+    }
+
+    // Triangle stage, in fixed chunks: reject, set up, bin; triangles that
+    // need clipping are collected and done after, in order.
+    let bands = (height as usize).div_ceil(BAND_ROWS);
+    let mut triangles_in = 0;
+    let mut jobs: Vec<(usize, usize, usize)> = Vec::new(); // (object, first, count)
+    for (oi, o) in scene.objects.iter().enumerate() {
+        let n = o.mesh.triangles().len();
+        triangles_in += n;
+        if !objects[oi].visible {
+            continue;
+        }
+        let mut first = 0;
+        while first < n {
+            let count = CHUNK.min(n - first);
+            jobs.push((oi, first, count));
+            first += count;
+        }
+    }
+    let nchunks = jobs.len() + 1;
+    if buf.chunks.len() < nchunks {
+        buf.chunks.resize_with(nchunks, Chunk::default);
+    }
+    buf.chunks.truncate(nchunks);
+    for c in &mut buf.chunks {
+        c.reset(bands);
+    }
+    {
+        let (verts, screen) = (&buf.verts[..], &buf.screen[..]);
+        let work: Vec<_> = jobs
+            .iter()
+            .copied()
+            .zip(buf.chunks.iter_mut())
+            .enumerate()
+            .collect();
+        parallel(threads, work, |(ci, ((oi, first, count), chunk))| {
+            let (o, u) = (&scene.objects[oi], &objects[oi]);
+            let base = bases[oi];
+            let cull = if u.cull_back { Cull::Back } else { Cull::None };
+            let at = Placement {
+                base: (ci * CHUNK) as u32,
+                object: oi as u32,
+                mirrored: u.mirrored,
+                cull,
+                size: (width, height),
             };
-            let first = buf.verts.len() as u32;
-            for p in &poly[..n] {
-                buf.verts.push(*p);
-                let sc = buf.screen_of(p.clip, true, wf, hf);
-                buf.screen.push(sc);
-            }
-            for k in 1..n as u32 - 1 {
-                let sub = [first, first + k, first + k + 1];
-                if sub.iter().any(|&i| buf.screen[i as usize].needs_clip) {
+            for (k, t) in o.mesh.triangles()[first..first + count].iter().enumerate() {
+                let v = t.map(|i| i + base);
+                let s = v.map(|i| screen[i as usize]);
+                if s.iter().any(|q| q.needs_clip) {
+                    chunk.to_clip.push((oi as u32, (first + k) as u32));
                     continue;
                 }
-                buf.push_tri(sub, oi as u32, face, u.mirrored, cull, width, height);
+                let face = if M::NEEDS_FACE {
+                    chunk.faces.push(face_normal(verts, v, u.mirrored));
+                    chunk.faces.len() as u32 - 1
+                } else {
+                    0
+                };
+                chunk.push(&at, s, v, face);
             }
+        });
+    }
+    // Clipping, serially, in triangle order, into the last chunk.
+    let to_clip: Vec<(u32, u32)> = buf.chunks[..nchunks - 1]
+        .iter()
+        .flat_map(|c| c.to_clip.iter().copied())
+        .collect();
+    let clip_base = ((nchunks - 1) * CHUNK) as u32;
+    let mut poly = [Vert::default(); 9];
+    for (oi, ti) in to_clip {
+        let (o, u) = (&scene.objects[oi as usize], &objects[oi as usize]);
+        let cull = if u.cull_back { Cull::Back } else { Cull::None };
+        let v = o.mesh.triangles()[ti as usize].map(|i| i + bases[oi as usize]);
+        let tri = v.map(|i| buf.verts[i as usize]);
+        let ClipResult::Polygon(n) = clipper.clip([&tri[0], &tri[1], &tri[2]], &mut poly) else {
+            // Rejected, or inside the planes yet off the fixed-point range
+            // (cannot happen: the guard band is inside it).
+            continue;
+        };
+        let last = buf.chunks.len() - 1;
+        let face = if M::NEEDS_FACE {
+            let f = face_normal(&buf.verts, v, u.mirrored);
+            buf.chunks[last].faces.push(f);
+            buf.chunks[last].faces.len() as u32 - 1
+        } else {
+            0
+        };
+        let first = buf.verts.len() as u32;
+        for p in &poly[..n] {
+            buf.verts.push(*p);
+            buf.screen.push(screen_of(p.clip, true, wf, hf));
+        }
+        for k in 1..n as u32 - 1 {
+            let sub = [first, first + k, first + k + 1];
+            let s = sub.map(|i| buf.screen[i as usize]);
+            if s.iter().any(|q| q.needs_clip) {
+                continue;
+            }
+            let at = Placement {
+                base: clip_base,
+                object: oi,
+                mirrored: u.mirrored,
+                cull,
+                size: (width, height),
+            };
+            buf.chunks[last].push(&at, s, sub, face);
         }
     }
 
     // Bands: visibility, then shading.
     let bg = scene.background.clamp(Vec3::ZERO, Vec3::ONE);
     let ctx = Ctx {
-        tris: &buf.tris,
+        chunks: &buf.chunks,
         verts: &buf.verts,
-        faces: &buf.faces,
-        bins: &buf.bins,
         objects: &objects,
         lighting: &lighting,
         width: width as usize,
@@ -318,7 +491,6 @@ pub(crate) fn draw<M: Mode>(
         depth: vec![0.0; BAND_ROWS * width as usize],
         ids: vec![0; BAND_ROWS * width as usize],
     };
-    let threads = super::bands::thread_count(opts.threads);
     let run = |b: usize, rows: &mut [u8], s: &mut Scratch| {
         let n = match shared_lobe {
             Some(lobe::NONE) => band::<M, { lobe::NONE }>(&ctx, b, rows, s),
@@ -331,7 +503,7 @@ pub(crate) fn draw<M: Mode>(
     for_each_band(rgba, width as usize, threads, &mut buf.scratch, make, run);
     Ok(FrameStats {
         triangles_in,
-        triangles_setup: buf.tris.len(),
+        triangles_setup: buf.chunks.iter().map(|c| c.tris.len()).sum(),
         pixels_shaded: shaded.into_inner(),
     })
 }
@@ -372,7 +544,7 @@ fn band_body<M: Mode, const LOBE: u8>(
     let w = ctx.width;
     let y_start = b * BAND_ROWS;
     let nrows = rows.len() / (4 * w);
-    if ctx.skips.empty_bands && ctx.bins[b].is_empty() {
+    if ctx.skips.empty_bands && ctx.chunks.iter().all(|c| c.bins[b].is_empty()) {
         for px in rows.chunks_exact_mut(4) {
             px.copy_from_slice(&ctx.background);
         }
@@ -390,8 +562,8 @@ fn band_body<M: Mode, const LOBE: u8>(
         }
     }
     let mut forward_shaded = 0;
-    for &t in &ctx.bins[b] {
-        let tri = &ctx.tris[t as usize];
+    for &t in ctx.chunks.iter().flat_map(|c| &c.bins[b]) {
+        let tri = ctx.tri(t);
         tri.setup.for_each_span(y0, y1, |y, xa, xb| {
             let row = (y - y0) as usize * w;
             let zr = tri.z0 + tri.zy * (y as f32 + 0.5 - tri.y0);
@@ -404,7 +576,7 @@ fn band_body<M: Mode, const LOBE: u8>(
                     if !deferred {
                         // Forward shading: every fragment that passes, as drawn.
                         forward_shaded += 1;
-                        let c = shade_one::<M, LOBE>(ctx, tri, x, y);
+                        let c = shade_one::<M, LOBE>(ctx, t, tri, x, y);
                         rows[4 * i..4 * i + 4].copy_from_slice(&c);
                     }
                 }
@@ -455,10 +627,10 @@ fn interpolate<M: Mode>(ctx: &Ctx, tri: &Tri, x: i32, y: i32) -> Varyings {
 
 /// One pixel, shaded on its own (forward shading), through the same code.
 #[inline(always)]
-fn shade_one<M: Mode, const LOBE: u8>(ctx: &Ctx, tri: &Tri, x: i32, y: i32) -> [u8; 4] {
+fn shade_one<M: Mode, const LOBE: u8>(ctx: &Ctx, id: u32, tri: &Tri, x: i32, y: i32) -> [u8; 4] {
     let v = interpolate::<M>(ctx, tri, x, y);
     let f = if M::NEEDS_FACE {
-        ctx.faces[tri.face as usize]
+        ctx.face(id, tri)
     } else {
         Vec3::ZERO
     };
@@ -500,23 +672,53 @@ fn shade_group<M: Mode, const LOBE: u8>(
         }
         return 0;
     }
-    let mut var = [F8::splat(0.0); MAX_VARYINGS];
+    // Gather each lane's edge values, 1/w and vertex varyings (reusing the
+    // previous lane's when the triangle repeats, as it mostly does), then
+    // interpolate all eight lanes at once, with the very operations of
+    // `interpolate`, so both paths give the same bits.
+    let mut ef = [[0.0f32; LANES]; 3];
+    let mut iw = [[1.0f32; LANES]; 3];
+    let mut vv = [[[0.0f32; LANES]; MAX_VARYINGS]; 3];
     let mut face = [[0.0f32; LANES]; 3];
     let mut object = NONE;
     let mut one_object = true;
     let mut covered = 0;
+    let mut prev = NONE;
     for (lane, &id) in ids.iter().enumerate() {
         if id == NONE {
+            ef[0][lane] = 1.0;
             continue;
         }
         covered += 1;
-        let tri = &ctx.tris[id as usize];
-        let v = interpolate::<M>(ctx, tri, x0 + lane as i32, y);
-        for k in 0..M::NVAR {
-            var[k].0[lane] = v[k];
+        let tri = ctx.tri(id);
+        let e = tri.setup.edge_values(x0 + lane as i32, y);
+        for i in 0..3 {
+            ef[i][lane] = e[i] as f32;
+        }
+        if id == prev && lane > 0 {
+            for (w, vs) in iw.iter_mut().zip(vv.iter_mut()) {
+                w[lane] = w[lane - 1];
+                for row in vs.iter_mut().take(M::NVAR) {
+                    row[lane] = row[lane - 1];
+                }
+            }
+            if M::NEEDS_FACE {
+                for f in &mut face {
+                    f[lane] = f[lane - 1];
+                }
+            }
+            continue;
+        }
+        prev = id;
+        for (i, &vi) in tri.v.iter().enumerate() {
+            iw[i][lane] = tri.inv_w[i];
+            let src = &ctx.verts[vi as usize].var;
+            for (row, &x) in vv[i].iter_mut().zip(src).take(M::NVAR) {
+                row[lane] = x;
+            }
         }
         if M::NEEDS_FACE {
-            let f = ctx.faces[tri.face as usize];
+            let f = ctx.face(id, tri);
             (face[0][lane], face[1][lane], face[2][lane]) = (f.x, f.y, f.z);
         }
         if object == NONE {
@@ -524,6 +726,17 @@ fn shade_group<M: Mode, const LOBE: u8>(
         } else if object != tri.object {
             one_object = false;
         }
+    }
+    let q = [
+        F8(ef[0]) * F8(iw[0]),
+        F8(ef[1]) * F8(iw[1]),
+        F8(ef[2]) * F8(iw[2]),
+    ];
+    let inv = (q[0] + q[1] + q[2]).recip();
+    let bary = [q[0] * inv, q[1] * inv, q[2] * inv];
+    let mut var = [F8::splat(0.0); MAX_VARYINGS];
+    for k in 0..M::NVAR {
+        var[k] = bary[0] * F8(vv[0][k]) + bary[1] * F8(vv[1][k]) + bary[2] * F8(vv[2][k]);
     }
     let colour: [[f32; LANES]; 3] = if one_object {
         let o = &ctx.objects[object as usize];
@@ -536,7 +749,7 @@ fn shade_group<M: Mode, const LOBE: u8>(
             if id == NONE {
                 continue;
             }
-            let o = &ctx.objects[ctx.tris[id as usize].object as usize];
+            let o = &ctx.objects[ctx.tri(id).object as usize];
             let v: [f32; MAX_VARYINGS] = std::array::from_fn(|k| var[k].0[lane]);
             let f = V3::new(face[0][lane], face[1][lane], face[2][lane]);
             let r = fragment::<M, f32, LOBE>(ctx, o, &v, f);

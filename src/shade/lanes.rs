@@ -236,7 +236,7 @@ impl V3<f32> {
 /// `x^e = 2^(e·log₂x)`. The logarithm: `x = m·2^k` with `m` in [√½, √2),
 /// `ln m = 2·atanh(u)` with `u = (m − 1)/(m + 1)`, `|u| ≤ 0.172`, whose odd
 /// series to `u⁹` is accurate to 10⁻⁹. The exponential: `2^y = 2^j·e^(f·ln 2)`
-/// with `j = round(y)`, `|f| ≤ ½`, Taylor to the 8th power (error 10⁻⁹),
+/// with `j` the nearest integer to `y`, `|f| ≤ ½`, Taylor to the 8th power (error 10⁻⁹),
 /// and `2^j` built from its exponent bits. Results below 2⁻¹²⁶ flush to 0.
 #[inline(always)]
 pub(crate) fn pow01(x: f32, e: f32) -> f32 {
@@ -251,7 +251,10 @@ pub(crate) fn pow01(x: f32, e: f32) -> f32 {
     let series = 1.0 + u2 * (1.0 / 3.0 + u2 * (1.0 / 5.0 + u2 * (1.0 / 7.0 + u2 * (1.0 / 9.0))));
     let log2x = k as f32 + 2.0 * u * series * std::f32::consts::LOG2_E;
     let y = (e * log2x).max(-126.0);
-    let j = y.round();
+    // Round to nearest with the 1.5·2²³ trick: two additions, which
+    // vectorize everywhere (`round` is a library call without SSE4.1).
+    const MAGIC: f32 = 12_582_912.0;
+    let j = (y + MAGIC) - MAGIC;
     let z = (y - j) * std::f32::consts::LN_2;
     let p = 1.0
         + z * (1.0
