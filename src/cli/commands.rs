@@ -123,16 +123,26 @@ pub fn run(cli: Cli) -> Result<()> {
     }
 }
 
-fn bench(a: BenchArgs) -> Result<()> {
-    let built = a.scene.build()?;
-    let opts = RenderOptions {
+/// Render options for a built scene: its size and culling, with the
+/// command's mode and thread count.
+fn options(
+    built: &shadelab::scene::file::BuiltScene,
+    shading: Shading,
+    threads: usize,
+) -> RenderOptions {
+    RenderOptions {
         width: built.width,
         height: built.height,
-        shading: a.shading,
+        shading,
         cull: built.cull,
-        threads: a.threads,
+        threads,
         ..RenderOptions::default()
-    };
+    }
+}
+
+fn bench(a: BenchArgs) -> Result<()> {
+    let built = a.scene.build()?;
+    let opts = options(&built, a.shading, a.threads);
     let mut renderer = Renderer::new();
     let mut image = shadelab::Image::new(0, 0);
     for _ in 0..a.warmup {
@@ -193,13 +203,7 @@ fn compare(a: CompareArgs) -> Result<()> {
         Some(m) => m.clone(),
         None => compare::default_modes(scene),
     };
-    let opts = RenderOptions {
-        width: built.width,
-        height: built.height,
-        cull: built.cull,
-        threads: a.threads,
-        ..RenderOptions::default()
-    };
+    let opts = options(&built, Shading::Phong, a.threads);
     // Quiet unless the work takes more than about a second.
     let bar = indicatif::ProgressBar::hidden();
     bar.set_style(
@@ -260,14 +264,7 @@ fn shadelab_threads(requested: usize) -> usize {
 fn render(a: RenderArgs) -> Result<()> {
     check_output(&a.output)?;
     let built = a.scene.build()?;
-    let opts = RenderOptions {
-        width: built.width,
-        height: built.height,
-        shading: a.shading,
-        cull: built.cull,
-        threads: a.threads,
-        ..RenderOptions::default()
-    };
+    let opts = options(&built, a.shading, a.threads);
     let image = Renderer::new().render(&built.scene, &opts)?;
     image.save_png(&a.output)?;
     Ok(())
