@@ -240,13 +240,19 @@ fn outside_objects_cost_no_triangles() {
 #[test]
 fn deferred_shading_shades_each_visible_pixel_once() {
     let scene = ten_spheres();
-    let (_, deferred) = frame(&scene, Shading::Phong, Skips::ALL);
+    // In submission order (occlusion culling off: it would draw the nearest
+    // sphere first and hide the rest from forward shading too).
+    let in_order = Skips {
+        occlusion: false,
+        ..Skips::ALL
+    };
+    let (_, deferred) = frame(&scene, Shading::Phong, in_order);
     let (_, forward) = frame(
         &scene,
         Shading::Phong,
         Skips {
             deferred_shading: false,
-            ..Skips::ALL
+            ..in_order
         },
     );
     // Back to front, every sphere passes the depth test where it is drawn.
@@ -254,5 +260,19 @@ fn deferred_shading_shades_each_visible_pixel_once() {
     assert!(
         forward.pixels_shaded > 2 * deferred.pixels_shaded,
         "{forward:?} vs {deferred:?}"
+    );
+    // Nearest first with occlusion culling, forward shading is down to
+    // about one sphere's pixels as well.
+    let (_, culled) = frame(
+        &scene,
+        Shading::Phong,
+        Skips {
+            deferred_shading: false,
+            ..Skips::ALL
+        },
+    );
+    assert!(
+        culled.pixels_shaded * 10 < forward.pixels_shaded * 6,
+        "{culled:?} vs {forward:?}"
     );
 }

@@ -47,6 +47,8 @@ struct Tri {
     zy: f32,
     x0: f32,
     y0: f32,
+    /// The smallest vertex depth: no pixel of the triangle is nearer.
+    zmin: f32,
     object: u32,
     /// Index into the face normals (flat mode only).
     face: u32,
@@ -54,9 +56,27 @@ struct Tri {
 
 /// Per-thread band buffers.
 pub(crate) struct Scratch {
-    depth: Vec<f32>,
+    /// Depth and triangle id packed in one key, `depth_bits << 32 | id`:
+    /// the nearest fragment wins and, at equal depth, the lower id (the
+    /// earlier triangle), whatever order the fragments come in.
+    keys: Vec<u64>,
     ids: Vec<u32>,
+    /// Per 8-column block of the band: the farthest depth drawn so far.
+    far: Vec<f32>,
 }
+
+/// The empty key: depth 1.0 (the far plane; the test is strict) and id 0.
+const CLEAR_KEY: u64 = (0x3f80_0000u64) << 32;
+
+/// The key of a fragment. Depth is clamped at 0 so that its bits order
+/// like its value (rounding can put a near-plane fragment a hair below 0).
+#[inline(always)]
+fn key(z: f32, id: u32) -> u64 {
+    ((z.max(0.0).to_bits() as u64) << 32) | id as u64
+}
+
+/// Columns per block of the occlusion bound.
+const OCCLUSION_BLOCK: usize = 8;
 
 /// Input triangles per setup chunk. Chunks are fixed by triangle index, not
 /// by thread, so the triangle order (which breaks depth ties) and the image
@@ -140,6 +160,7 @@ impl Chunk {
             zy: zy as f32,
             x0: p[0].0 as f32,
             y0: p[0].1 as f32,
+            zmin: s[0].z.min(s[1].z).min(s[2].z),
             object,
             face,
         };
@@ -189,6 +210,13 @@ pub struct FrameStats {
 
 struct Ctx<'a> {
     chunks: &'a [Chunk],
+    /// Chunk indices in drawing order: nearest object first when occlusion
+    /// culling is on (the keys make the result order-independent), the
+    /// clipped chunk last.
+    order: &'a [usize],
+    /// How many of `order` belong to the first object; after them, each
+    /// band takes its occlusion bound.
+    first_object_chunks: usize,
     verts: &'a [Vert],
     objects: &'a [ObjectUniforms],
     lighting: &'a Lighting,
@@ -465,10 +493,44 @@ pub(crate) fn draw<M: Mode>(
         }
     }
 
+    // Drawing order: objects nearest first where occlusion culling can use
+    // it (the view depth of their bounding-sphere centres), chunks of one
+    // object in order, the clipped triangles last.
+    let mut objs: Vec<usize> = (0..objects.len()).collect();
+    if opts.skips.occlusion {
+        let f = cam.basis().2;
+        let depth = |oi: usize| {
+            let o = &scene.objects[oi];
+            let c = o
+                .model
+                .transform_point3(o.mesh.bounding_sphere().0.as_dvec3());
+            (c - cam.eye).dot(f)
+        };
+        objs.sort_by(|&a, &b| depth(a).total_cmp(&depth(b)));
+    }
+    let mut order = Vec::with_capacity(nchunks);
+    let mut first_object_chunks = 0;
+    for (rank, &oi) in objs.iter().enumerate() {
+        for (ci, job) in jobs.iter().enumerate() {
+            if job.0 == oi {
+                order.push(ci);
+                if rank == 0 {
+                    first_object_chunks += 1;
+                }
+            }
+        }
+    }
+    if !opts.skips.occlusion || objs.len() < 2 {
+        first_object_chunks = usize::MAX;
+    }
+    order.push(nchunks - 1);
+
     // Bands: visibility, then shading.
     let bg = scene.background.clamp(Vec3::ZERO, Vec3::ONE);
     let ctx = Ctx {
         chunks: &buf.chunks,
+        order: &order,
+        first_object_chunks,
         verts: &buf.verts,
         objects: &objects,
         lighting: &lighting,
@@ -488,8 +550,9 @@ pub(crate) fn draw<M: Mode>(
         .filter(|l| objects.iter().all(|o| o.lobe == *l));
     let shaded = std::sync::atomic::AtomicUsize::new(0);
     let make = || Scratch {
-        depth: vec![0.0; BAND_ROWS * width as usize],
+        keys: vec![0; BAND_ROWS * width as usize],
         ids: vec![0; BAND_ROWS * width as usize],
+        far: vec![0.0; (width as usize).div_ceil(OCCLUSION_BLOCK)],
     };
     let run = |b: usize, rows: &mut [u8], s: &mut Scratch| {
         let n = match shared_lobe {
@@ -550,9 +613,8 @@ fn band_body<M: Mode, const LOBE: u8>(
         }
         return 0;
     }
-    let (depth, ids) = (&mut s.depth[..nrows * w], &mut s.ids[..nrows * w]);
-    depth.fill(1.0);
-    ids.fill(NONE);
+    let (keys, ids) = (&mut s.keys[..nrows * w], &mut s.ids[..nrows * w]);
+    keys.fill(CLEAR_KEY);
     let (y0, y1) = (y_start as i32, (y_start + nrows) as i32 - 1);
     debug_assert!(y_start + nrows <= ctx.height);
     let deferred = ctx.skips.deferred_shading;
@@ -562,26 +624,55 @@ fn band_body<M: Mode, const LOBE: u8>(
         }
     }
     let mut forward_shaded = 0;
-    for &t in ctx.chunks.iter().flat_map(|c| &c.bins[b]) {
-        let tri = ctx.tri(t);
-        tri.setup.for_each_span(y0, y1, |y, xa, xb| {
-            let row = (y - y0) as usize * w;
-            let zr = tri.z0 + tri.zy * (y as f32 + 0.5 - tri.y0);
-            for x in xa..=xb {
-                let z = zr + tri.zx * (x as f32 + 0.5 - tri.x0);
-                let i = row + x as usize;
-                if z < depth[i] {
-                    depth[i] = z;
-                    ids[i] = t;
-                    if !deferred {
-                        // Forward shading: every fragment that passes, as drawn.
-                        forward_shaded += 1;
-                        let c = shade_one::<M, LOBE>(ctx, t, tri, x, y);
-                        rows[4 * i..4 * i + 4].copy_from_slice(&c);
-                    }
+    let mut bounded = false;
+    for (n, &ci) in ctx.order.iter().enumerate() {
+        if n == ctx.first_object_chunks {
+            // The nearest object is drawn: bound each block's depth, so
+            // triangles wholly behind it are skipped below.
+            for (blk, far) in s.far.iter_mut().enumerate() {
+                let (c0, c1) = (blk * OCCLUSION_BLOCK, ((blk + 1) * OCCLUSION_BLOCK).min(w));
+                *far = (0..nrows)
+                    .flat_map(|r| keys[r * w + c0..r * w + c1].iter())
+                    .map(|k| f32::from_bits((k >> 32) as u32))
+                    .fold(0.0, f32::max);
+            }
+            bounded = true;
+        }
+        for &t in &ctx.chunks[ci].bins[b] {
+            let tri = ctx.tri(t);
+            if bounded {
+                // Hidden if every pixel it could cover is already nearer than
+                // its nearest vertex (with a margin for plane rounding).
+                let (b0, b1) = (
+                    tri.setup.bbox[0] as usize / OCCLUSION_BLOCK,
+                    tri.setup.bbox[2] as usize / OCCLUSION_BLOCK,
+                );
+                if s.far[b0..=b1].iter().all(|&f| f < tri.zmin - 1e-6) {
+                    continue;
                 }
             }
-        });
+            tri.setup.for_each_span(y0, y1, |y, xa, xb| {
+                let row = (y - y0) as usize * w;
+                let zr = tri.z0 + tri.zy * (y as f32 + 0.5 - tri.y0);
+                for x in xa..=xb {
+                    let z = zr + tri.zx * (x as f32 + 0.5 - tri.x0);
+                    let i = row + x as usize;
+                    let k = key(z, t);
+                    if k < keys[i] {
+                        keys[i] = k;
+                        if !deferred {
+                            // Forward shading: every fragment that passes, as drawn.
+                            forward_shaded += 1;
+                            let c = shade_one::<M, LOBE>(ctx, t, tri, x, y);
+                            rows[4 * i..4 * i + 4].copy_from_slice(&c);
+                        }
+                    }
+                }
+            });
+        }
+    }
+    for (id, &k) in ids.iter_mut().zip(keys.iter()) {
+        *id = if k == CLEAR_KEY { NONE } else { k as u32 };
     }
     if !deferred {
         return forward_shaded;

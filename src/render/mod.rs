@@ -104,6 +104,9 @@ pub struct Skips {
     /// Fill bands without triangles with the background, with no
     /// per-pixel work.
     pub empty_bands: bool,
+    /// Draw the nearest object first and skip, band by band, triangles
+    /// that lie wholly behind what it drew.
+    pub occlusion: bool,
 }
 
 impl Skips {
@@ -114,6 +117,7 @@ impl Skips {
         deferred_shading: true,
         specialize_materials: true,
         empty_bands: true,
+        occlusion: true,
     };
     /// Every skip off: the plain pipeline, for measurement and tests.
     pub const NONE: Skips = Skips {
@@ -122,6 +126,7 @@ impl Skips {
         deferred_shading: false,
         specialize_materials: false,
         empty_bands: false,
+        occlusion: false,
     };
 }
 
