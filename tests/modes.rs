@@ -208,3 +208,21 @@ fn near_plane_clipping_draws_what_is_in_front() {
     let img = render(&far, &RenderOptions::new(64, 64, Shading::Phong)).unwrap();
     assert!(img.as_rgba().chunks(4).all(|p| p[..3] == [0, 0, 0]));
 }
+
+#[test]
+fn one_renderer_serves_frames_of_any_size() {
+    // Buffers kept between frames must follow the size, up and down.
+    let scene = sphere_scene(16, 8, DAffine3::IDENTITY);
+    let mut r = shadelab::Renderer::new();
+    for (w, h) in [(64, 48), (300, 200), (17, 333), (640, 480), (32, 32)] {
+        for mode in Shading::ALL {
+            let opts = RenderOptions {
+                threads: 2,
+                ..RenderOptions::new(w, h, mode)
+            };
+            let reused = r.render(&scene, &opts).unwrap();
+            let fresh = render(&scene, &opts).unwrap();
+            assert!(reused == fresh, "{mode} at {w}x{h}");
+        }
+    }
+}

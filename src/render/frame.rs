@@ -613,6 +613,13 @@ fn band_body<M: Mode, const LOBE: u8>(
         }
         return 0;
     }
+    // A renderer may be reused at another size: grow the scratch to fit.
+    let blocks = w.div_ceil(OCCLUSION_BLOCK);
+    if s.keys.len() < nrows * w || s.far.len() < blocks {
+        s.keys.resize(nrows * w, CLEAR_KEY);
+        s.ids.resize(nrows * w, NONE);
+        s.far.resize(blocks, 0.0);
+    }
     let (keys, ids) = (&mut s.keys[..nrows * w], &mut s.ids[..nrows * w]);
     keys.fill(CLEAR_KEY);
     let (y0, y1) = (y_start as i32, (y_start + nrows) as i32 - 1);
@@ -629,7 +636,7 @@ fn band_body<M: Mode, const LOBE: u8>(
         if n == ctx.first_object_chunks {
             // The nearest object is drawn: bound each block's depth, so
             // triangles wholly behind it are skipped below.
-            for (blk, far) in s.far.iter_mut().enumerate() {
+            for (blk, far) in s.far[..blocks].iter_mut().enumerate() {
                 let (c0, c1) = (blk * OCCLUSION_BLOCK, ((blk + 1) * OCCLUSION_BLOCK).min(w));
                 *far = (0..nrows)
                     .flat_map(|r| keys[r * w + c0..r * w + c1].iter())
