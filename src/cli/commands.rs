@@ -167,7 +167,7 @@ fn bench(a: BenchArgs) -> Result<()> {
         .iter()
         .map(|o| o.mesh.triangles().len())
         .sum();
-    let threads = shadelab_threads(a.threads);
+    let threads = opts.thread_count();
     println!(
         "{{\"frame_ms_median\":{median:.4},\"frame_ms_min\":{:.4},\"frames\":{n},\"triangles\":{triangles},\"width\":{},\"height\":{},\"shading\":\"{}\",\"threads\":{threads}}}",
         times[0], built.width, built.height, a.shading
@@ -238,7 +238,7 @@ fn compare(a: CompareArgs) -> Result<()> {
     )];
     notes.push(format!(
         "Frame times: median of 3 frames on {} thread(s), this machine, this run.",
-        shadelab_threads(a.threads)
+        opts.thread_count()
     ));
     let has_specular = scene.objects.iter().any(|o| o.material.ks > 0.0);
     let title = format!(
@@ -251,14 +251,6 @@ fn compare(a: CompareArgs) -> Result<()> {
     let image = compare::sheet::draw(&sheet)?;
     image.save_png(&a.output)?;
     Ok(())
-}
-
-fn shadelab_threads(requested: usize) -> usize {
-    if requested == 0 {
-        std::thread::available_parallelism().map_or(1, |n| n.get())
-    } else {
-        requested
-    }
 }
 
 fn render(a: RenderArgs) -> Result<()> {

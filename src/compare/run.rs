@@ -124,6 +124,7 @@ pub fn compare_with_progress(
     // Reference data first: image, coverage, specular image.
     let total = order.len();
     let (ref_image, ref_ms) = timed(&mut renderer, scene, &with(reference))?;
+    let raster_coverage = renderer.coverage(scene, base)?;
     let ref_coverage = if analytic {
         let caster = RayCaster::new(scene, w, h)?;
         (0..h)
@@ -131,7 +132,8 @@ pub fn compare_with_progress(
             .map(|(x, y)| caster.cast(x as f64 + 0.5, y as f64 + 0.5).is_some())
             .collect()
     } else {
-        renderer.coverage(scene, base)?
+        // The reference is phong: its coverage is the raster coverage.
+        raster_coverage.clone()
     };
     let ref_spec = if has_specular {
         Some(renderer.render(&spec_scene, &with(reference))?)
@@ -143,7 +145,6 @@ pub fn compare_with_progress(
         coverage: &ref_coverage,
         specular: ref_spec.as_ref(),
     };
-    let raster_coverage = renderer.coverage(scene, base)?;
     progress(1, total);
 
     let mut results = Vec::with_capacity(order.len());

@@ -182,6 +182,12 @@ impl RenderOptions {
         }
     }
 
+    /// The number of worker threads frames use: `threads`, or one per
+    /// available core when it is 0.
+    pub fn thread_count(&self) -> usize {
+        bands::thread_count(self.threads)
+    }
+
     /// Checks the size limits and the sample count.
     pub fn validate(&self) -> Result<()> {
         let (w, h) = (self.width, self.height);

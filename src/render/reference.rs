@@ -13,6 +13,8 @@ use crate::shade::{encode_srgb8, shade, Lighting, SurfaceParams};
 struct Target {
     surface: Surface,
     world_to_object: DAffine3,
+    /// The eye in object space (the same for every ray).
+    eye: DVec3,
     normal_matrix: DMat3,
     params: SurfaceParams,
 }
@@ -55,6 +57,7 @@ impl RayCaster {
                 Ok(Target {
                     surface,
                     world_to_object: o.model.inverse(),
+                    eye: o.model.inverse().transform_point3(scene.camera.eye),
                     normal_matrix: o.normal_matrix()?,
                     params: SurfaceParams::new(&o.material),
                 })
@@ -89,7 +92,7 @@ impl RayCaster {
         let dir = self.direction(x, y);
         let mut best: Option<(f64, usize, DVec3)> = None;
         for (k, t) in self.targets.iter().enumerate() {
-            let o = t.world_to_object.transform_point3(self.eye);
+            let o = t.eye;
             let d = t.world_to_object.transform_vector3(dir);
             // An affine map preserves the ray parameter, so hits compare
             // across objects.
