@@ -154,6 +154,20 @@ fn every_skip_leaves_every_image_unchanged() {
                 ..Skips::ALL
             },
         ),
+        (
+            "occlusion",
+            Skips {
+                occlusion: false,
+                ..Skips::ALL
+            },
+        ),
+        (
+            "dark_specular",
+            Skips {
+                dark_specular: false,
+                ..Skips::ALL
+            },
+        ),
         ("all", Skips::NONE),
     ];
     for (name, scene) in scenes() {

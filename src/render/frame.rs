@@ -16,8 +16,8 @@ use crate::raster::setup::{Setup, Winding};
 use crate::raster::to_fixed;
 use crate::scene::Scene;
 use crate::shade::equation::lobe;
-use crate::shade::lanes::{Real, F8, LANES, V3};
-use crate::shade::{encode_srgb8, Lighting};
+use crate::shade::lanes::{movemask, Real, F8, LANES, V3};
+use crate::shade::{encode_srgb8, encoder, Encoder, Lighting};
 
 /// No triangle: the background.
 const NONE: u32 = u32::MAX;
@@ -49,6 +49,12 @@ struct Tri {
     y0: f32,
     /// The smallest vertex depth: no pixel of the triangle is nearer.
     zmin: f32,
+    /// The edge functions at pixel centres as `E_i(x, y) = ex[i]·x +
+    /// ey[i]·y + e0[i]` in `f64`: exact (integers below 2⁵⁰), without
+    /// 64-bit integer multiplies, which SIMD lacks.
+    ex: [f64; 3],
+    ey: [f64; 3],
+    e0: [f64; 3],
     object: u32,
     /// Index into the face normals (flat mode only).
     face: u32,
@@ -60,7 +66,6 @@ pub(crate) struct Scratch {
     /// the nearest fragment wins and, at equal depth, the lower id (the
     /// earlier triangle), whatever order the fragments come in.
     keys: Vec<u64>,
-    ids: Vec<u32>,
     /// Per 8-column block of the band: the farthest depth drawn so far.
     far: Vec<f32>,
 }
@@ -95,6 +100,15 @@ struct Chunk {
     to_clip: Vec<(u32, u32)>,
 }
 
+impl Tri {
+    /// The three edge values at the centre of pixel `(x, y)`, exactly.
+    #[inline(always)]
+    fn edges_at(&self, x: i32, y: i32) -> [f64; 3] {
+        let (x, y) = (x as f64, y as f64);
+        std::array::from_fn(|i| self.ex[i] * x + self.ey[i] * y + self.e0[i])
+    }
+}
+
 impl Chunk {
     fn reset(&mut self, bands: usize) {
         self.tris.clear();
@@ -108,7 +122,7 @@ impl Chunk {
     }
 
     /// Sets up one (sub)triangle and bins it.
-    #[inline]
+    #[inline(always)]
     fn push(&mut self, at: &Placement, screen: [Screen; 3], v: [u32; 3], face: u32) {
         let Placement {
             base,
@@ -141,7 +155,8 @@ impl Chunk {
             (v, s)
         };
         // Depth plane from the snapped positions, in f64.
-        let one = crate::raster::SUBPIXEL_ONE as f64;
+        let one_i = crate::raster::SUBPIXEL_ONE;
+        let one = one_i as f64;
         let p = s.map(|q| (q.fixed.x as f64 / one, q.fixed.y as f64 / one, q.z as f64));
         let (d1, d2) = (
             (p[1].0 - p[0].0, p[1].1 - p[0].1, p[1].2 - p[0].2),
@@ -161,6 +176,11 @@ impl Chunk {
             x0: p[0].0 as f32,
             y0: p[0].1 as f32,
             zmin: s[0].z.min(s[1].z).min(s[2].z),
+            ex: setup.edges.map(|e| (e.a * one_i) as f64),
+            ey: setup.edges.map(|e| (e.b * one_i) as f64),
+            e0: setup
+                .edges
+                .map(|e| ((e.a + e.b) * (one_i / 2) + e.c) as f64),
             object,
             face,
         };
@@ -223,6 +243,7 @@ struct Ctx<'a> {
     width: usize,
     height: usize,
     background: [u8; 4],
+    srgb: Encoder,
     skips: super::Skips,
 }
 
@@ -542,6 +563,7 @@ pub(crate) fn draw<M: Mode>(
             encode_srgb8(bg.z),
             255,
         ],
+        srgb: encoder(),
         skips: opts.skips,
     };
     let shared_lobe = objects
@@ -550,8 +572,7 @@ pub(crate) fn draw<M: Mode>(
         .filter(|l| objects.iter().all(|o| o.lobe == *l));
     let shaded = std::sync::atomic::AtomicUsize::new(0);
     let make = || Scratch {
-        keys: vec![0; BAND_ROWS * width as usize],
-        ids: vec![0; BAND_ROWS * width as usize],
+        keys: vec![0; BAND_ROWS * width as usize + LANES],
         far: vec![0.0; (width as usize).div_ceil(OCCLUSION_BLOCK)],
     };
     let run = |b: usize, rows: &mut [u8], s: &mut Scratch| {
@@ -576,12 +597,16 @@ pub(crate) fn draw<M: Mode>(
 fn band<M: Mode, const LOBE: u8>(ctx: &Ctx, b: usize, rows: &mut [u8], s: &mut Scratch) -> usize {
     #[cfg(target_arch = "x86_64")]
     {
-        if std::arch::is_x86_feature_detected!("avx2") {
+        #[cfg(test)]
+        let portable = tests::PORTABLE.with(|p| p.get());
+        #[cfg(not(test))]
+        let portable = false;
+        if !portable && std::arch::is_x86_feature_detected!("avx2") {
             // SAFETY: the CPU supports AVX2, checked just above.
             return unsafe { band_avx2::<M, LOBE>(ctx, b, rows, s) };
         }
     }
-    band_body::<M, LOBE>(ctx, b, rows, s)
+    band_body::<M, LOBE, false>(ctx, b, rows, s)
 }
 
 /// [`band_body`] compiled with AVX2, so the eight-lane shading becomes
@@ -594,11 +619,11 @@ unsafe fn band_avx2<M: Mode, const LOBE: u8>(
     rows: &mut [u8],
     s: &mut Scratch,
 ) -> usize {
-    band_body::<M, LOBE>(ctx, b, rows, s)
+    band_body::<M, LOBE, true>(ctx, b, rows, s)
 }
 
 #[inline(always)]
-fn band_body<M: Mode, const LOBE: u8>(
+fn band_body<M: Mode, const LOBE: u8, const AVX2: bool>(
     ctx: &Ctx,
     b: usize,
     rows: &mut [u8],
@@ -608,27 +633,23 @@ fn band_body<M: Mode, const LOBE: u8>(
     let y_start = b * BAND_ROWS;
     let nrows = rows.len() / (4 * w);
     if ctx.skips.empty_bands && ctx.chunks.iter().all(|c| c.bins[b].is_empty()) {
-        for px in rows.chunks_exact_mut(4) {
-            px.copy_from_slice(&ctx.background);
-        }
+        fill(rows, ctx.background);
         return 0;
     }
     // A renderer may be reused at another size: grow the scratch to fit.
     let blocks = w.div_ceil(OCCLUSION_BLOCK);
-    if s.keys.len() < nrows * w || s.far.len() < blocks {
-        s.keys.resize(nrows * w, CLEAR_KEY);
-        s.ids.resize(nrows * w, NONE);
+    if s.keys.len() < nrows * w + LANES || s.far.len() < blocks {
+        s.keys.resize(nrows * w + LANES, CLEAR_KEY);
         s.far.resize(blocks, 0.0);
     }
-    let (keys, ids) = (&mut s.keys[..nrows * w], &mut s.ids[..nrows * w]);
+    // A group of eight may start at the last pixel: pad by eight.
+    let keys = &mut s.keys[..nrows * w + LANES];
     keys.fill(CLEAR_KEY);
     let (y0, y1) = (y_start as i32, (y_start + nrows) as i32 - 1);
     debug_assert!(y_start + nrows <= ctx.height);
     let deferred = ctx.skips.deferred_shading;
     if !deferred {
-        for px in rows.chunks_exact_mut(4) {
-            px.copy_from_slice(&ctx.background);
-        }
+        fill(rows, ctx.background);
     }
     let mut forward_shaded = 0;
     let mut bounded = false;
@@ -658,9 +679,32 @@ fn band_body<M: Mode, const LOBE: u8>(
                     continue;
                 }
             }
+            if deferred && tri.setup.bbox[2] - tri.setup.bbox[0] < SMALL {
+                raster_small(tri, t, y0, y1, w, keys);
+                continue;
+            }
             tri.setup.for_each_span(y0, y1, |y, xa, xb| {
                 let row = (y - y0) as usize * w;
                 let zr = tri.z0 + tri.zy * (y as f32 + 0.5 - tri.y0);
+                if deferred {
+                    // The same depth as below, eight pixels at a time.
+                    let span = &mut keys[row + xa as usize..=row + xb as usize];
+                    let mut groups = span.chunks_exact_mut(LANES);
+                    let mut x = xa;
+                    for g in &mut groups {
+                        let z = LANE_F32.map(|l| zr + tri.zx * ((x as f32 + l) + 0.5 - tri.x0));
+                        for (slot, z) in g.iter_mut().zip(z) {
+                            *slot = (*slot).min(key(z, t));
+                        }
+                        x += LANES as i32;
+                    }
+                    for slot in groups.into_remainder() {
+                        let z = zr + tri.zx * (x as f32 + 0.5 - tri.x0);
+                        *slot = (*slot).min(key(z, t));
+                        x += 1;
+                    }
+                    return;
+                }
                 for x in xa..=xb {
                     let z = zr + tri.zx * (x as f32 + 0.5 - tri.x0);
                     let i = row + x as usize;
@@ -678,28 +722,113 @@ fn band_body<M: Mode, const LOBE: u8>(
             });
         }
     }
-    for (id, &k) in ids.iter_mut().zip(keys.iter()) {
-        *id = if k == CLEAR_KEY { NONE } else { k as u32 };
-    }
     if !deferred {
         return forward_shaded;
     }
+    let keys = &keys[..nrows * w];
+    #[cfg(target_arch = "x86_64")]
+    if AVX2 {
+        // SAFETY: `AVX2` is only set where the CPU has AVX2.
+        return unsafe { shade_rows_avx2::<M, LOBE>(ctx, keys, rows, y0) };
+    }
+    shade_rows::<M, LOBE, false>(ctx, keys, rows, y0)
+}
+
+/// [`shade_rows`] compiled with AVX2, apart from the rasterization (two
+/// smaller functions keep the register allocation of each loop simpler:
+/// measured 3 % fewer instructions per frame).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline(never)]
+unsafe fn shade_rows_avx2<M: Mode, const LOBE: u8>(
+    ctx: &Ctx,
+    keys: &[u64],
+    rows: &mut [u8],
+    y0: i32,
+) -> usize {
+    shade_rows::<M, LOBE, true>(ctx, keys, rows, y0)
+}
+
+/// Deferred shading of a band's rows from its depth keys, eight pixels at
+/// a time (a short last group is padded with background).
+#[inline(always)]
+fn shade_rows<M: Mode, const LOBE: u8, const AVX2: bool>(
+    ctx: &Ctx,
+    keys: &[u64],
+    rows: &mut [u8],
+    y0: i32,
+) -> usize {
+    let w = ctx.width;
     let mut shaded = 0;
-    for (r, (out_row, id_row)) in rows
+    for (r, (out_row, key_row)) in rows
         .chunks_exact_mut(4 * w)
-        .zip(ids.chunks_exact(w))
+        .zip(keys.chunks_exact(w))
         .enumerate()
     {
         let y = y0 + r as i32;
-        for (g, (out, group)) in out_row
-            .chunks_mut(4 * LANES)
-            .zip(id_row.chunks(LANES))
-            .enumerate()
-        {
-            shaded += shade_group::<M, LOBE>(ctx, group, (g * LANES) as i32, y, out);
+        let mut outs = out_row.chunks_exact_mut(4 * LANES);
+        let mut groups = key_row.chunks_exact(LANES);
+        let mut x = 0;
+        for (out, group) in (&mut outs).zip(&mut groups) {
+            let k = std::array::from_fn(|l| group[l]);
+            let px = shade_group::<M, LOBE, AVX2>(ctx, k, x, y, &mut shaded);
+            for (o, p) in out.chunks_exact_mut(4).zip(px) {
+                o.copy_from_slice(&p.to_le_bytes());
+            }
+            x += LANES as i32;
+        }
+        let (out, group) = (outs.into_remainder(), groups.remainder());
+        if !group.is_empty() {
+            let mut k = [CLEAR_KEY; LANES];
+            k[..group.len()].copy_from_slice(group);
+            let px = shade_group::<M, LOBE, AVX2>(ctx, k, x, y, &mut shaded);
+            for (o, p) in out.chunks_exact_mut(4).zip(px) {
+                o.copy_from_slice(&p.to_le_bytes());
+            }
         }
     }
     shaded
+}
+
+/// Triangles narrower than this many pixels are rasterized by testing the
+/// edge functions on groups of eight pixels (no per-row division); wider
+/// ones by exact spans (no per-pixel edge test). Measured: an `i32` lane
+/// version of the same test was no faster.
+const SMALL: i32 = 16;
+
+/// Depth keys of a narrow triangle in rows `y0..=y1` of a band (`keys`
+/// holds the band's rows of `w` keys, padded by eight): per row, the three
+/// edge functions on eight pixels at once, exact in `f64` (integers below
+/// 2⁵⁰), with the fill rule's bias, so exactly the pixels of
+/// [`Setup::span`] pass.
+#[inline(always)]
+fn raster_small(tri: &Tri, t: u32, y0: i32, y1: i32, w: usize, keys: &mut [u64]) {
+    let [bx0, by0, bx1, by1] = tri.setup.bbox;
+    let bias = tri.setup.edges.map(|e| e.bias as f64);
+    for y in y0.max(by0)..=y1.min(by1) {
+        let row = (y - y0) as usize * w;
+        let zr = tri.z0 + tri.zy * (y as f32 + 0.5 - tri.y0);
+        let mut x = bx0;
+        while x <= bx1 {
+            let e = tri.edges_at(x, y);
+            let last = (bx1 - x) as f64;
+            let inside: [bool; LANES] = std::array::from_fn(|l| {
+                let lf = LANE_F64[l];
+                (lf <= last)
+                    & (e[0] + tri.ex[0] * lf >= bias[0])
+                    & (e[1] + tri.ex[1] * lf >= bias[1])
+                    & (e[2] + tri.ex[2] * lf >= bias[2])
+            });
+            let z = LANE_F32.map(|l| zr + tri.zx * ((x as f32 + l) + 0.5 - tri.x0));
+            let at = row + x as usize;
+            let slots = &mut keys[at..at + LANES];
+            for ((slot, z), inside) in slots.iter_mut().zip(z).zip(inside) {
+                let k = (*slot).min(key(z, t));
+                *slot = if inside { k } else { *slot };
+            }
+            x += LANES as i32;
+        }
+    }
 }
 
 /// Perspective-correct varyings of one pixel of a triangle.
@@ -734,7 +863,8 @@ fn shade_one<M: Mode, const LOBE: u8>(ctx: &Ctx, id: u32, tri: &Tri, x: i32, y: 
     };
     let o = &ctx.objects[tri.object as usize];
     let c = fragment::<M, f32, LOBE>(ctx, o, &v, V3::new(f.x, f.y, f.z));
-    [encode_srgb8(c.x), encode_srgb8(c.y), encode_srgb8(c.z), 255]
+    let e = ctx.srgb;
+    [e.encode(c.x), e.encode(c.y), e.encode(c.z), 255]
 }
 
 /// The fragment for one pixel or eight, with the lobe fixed or looked up.
@@ -752,72 +882,107 @@ fn fragment<M: Mode, R: Real, const LOBE: u8>(
     }
 }
 
-/// Shades up to eight neighbouring pixels of a row: interpolation per
-/// pixel, then the fragment on all eight lanes at once when they show one
-/// object (the common case), else pixel by pixel through the same code.
-/// Returns the number of covered pixels.
+/// Fills RGBA8 pixels with one colour, 32 bytes at a time.
 #[inline(always)]
-fn shade_group<M: Mode, const LOBE: u8>(
+fn fill(rgba: &mut [u8], colour: [u8; 4]) {
+    let eight: [u8; 32] = std::array::from_fn(|i| colour[i % 4]);
+    let mut chunks = rgba.chunks_exact_mut(32);
+    for c in &mut chunks {
+        c.copy_from_slice(&eight);
+    }
+    let rest = chunks.into_remainder();
+    let n = rest.len();
+    rest.copy_from_slice(&eight[..n]);
+}
+
+/// Lane offsets as `f32` (exact), for depth across a group.
+const LANE_F32: [f32; LANES] = [0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0];
+
+/// Lane offsets as `f64`, for exact edge values across a group.
+const LANE_F64: [f64; LANES] = [0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0];
+
+/// Eight lanes of a mask, all ones or all zeros per lane.
+#[derive(Clone, Copy)]
+struct Mask([u32; LANES]);
+
+impl Mask {
+    /// `a` where the mask is set, else `b`: bitwise, so it vectorizes.
+    #[inline(always)]
+    fn select(self, a: F8, b: F8) -> F8 {
+        F8(std::array::from_fn(|i| {
+            f32::from_bits((a.0[i].to_bits() & self.0[i]) | (b.0[i].to_bits() & !self.0[i]))
+        }))
+    }
+}
+
+/// Shades eight neighbouring pixels of a row from their depth keys into
+/// RGBA8 pixels (as little-endian `u32`s), adding the covered ones to
+/// `shaded`.
+///
+/// Interpolation runs once per distinct triangle of the group on all
+/// eight lanes (a run of eight mostly shows one to three triangles), with
+/// the lanes of other triangles masked off, using the very operations of
+/// [`interpolate`] so that forward and deferred shading give the same bits.
+/// The fragment then runs on all lanes at once when they show one object
+/// (the common case), else pixel by pixel through the same code.
+#[inline(always)]
+fn shade_group<M: Mode, const LOBE: u8, const AVX2: bool>(
     ctx: &Ctx,
-    ids: &[u32],
+    keys: [u64; LANES],
     x0: i32,
     y: i32,
-    out: &mut [u8],
-) -> usize {
-    if ids.iter().all(|&id| id == NONE) {
-        for px in out.chunks_exact_mut(4) {
-            px.copy_from_slice(&ctx.background);
+    shaded: &mut usize,
+) -> [u32; LANES] {
+    let background = u32::from_le_bytes(ctx.background);
+    // Covered lanes hold a depth below 1.0 (the clear key's), so the high
+    // half tells them apart.
+    let empty = keys.map(|k| {
+        if (k >> 32) as u32 == (CLEAR_KEY >> 32) as u32 {
+            u32::MAX
+        } else {
+            0
         }
-        return 0;
+    });
+    let ids: [u32; LANES] = std::array::from_fn(|l| keys[l] as u32 | empty[l]);
+    let mut todo = !movemask::<AVX2>(empty) & ((1 << LANES) - 1);
+    if todo == 0 {
+        return [background; LANES];
     }
-    // Gather each lane's edge values, 1/w and vertex varyings (reusing the
-    // previous lane's when the triangle repeats, as it mostly does), then
-    // interpolate all eight lanes at once, with the very operations of
-    // `interpolate`, so both paths give the same bits.
-    let mut ef = [[0.0f32; LANES]; 3];
-    let mut iw = [[1.0f32; LANES]; 3];
-    let mut vv = [[[0.0f32; LANES]; MAX_VARYINGS]; 3];
-    let mut face = [[0.0f32; LANES]; 3];
+    *shaded += todo.count_ones() as usize;
+    let mut var = [F8::splat(0.0); MAX_VARYINGS];
+    let mut face = [F8::splat(0.0); 3];
     let mut object = NONE;
     let mut one_object = true;
-    let mut covered = 0;
-    let mut prev = NONE;
-    for (lane, &id) in ids.iter().enumerate() {
-        if id == NONE {
-            ef[0][lane] = 1.0;
-            continue;
-        }
-        covered += 1;
+    while todo != 0 {
+        let id = ids[todo.trailing_zeros() as usize];
+        let hit = Mask(ids.map(|i| if i == id { u32::MAX } else { 0 }));
+        let bits = movemask::<AVX2>(hit.0);
+        todo &= !bits;
+        let whole = bits == (1 << LANES) - 1;
         let tri = ctx.tri(id);
-        let e = tri.setup.edge_values(x0 + lane as i32, y);
-        for i in 0..3 {
-            ef[i][lane] = e[i] as f32;
-        }
-        if id == prev && lane > 0 {
-            for (w, vs) in iw.iter_mut().zip(vv.iter_mut()) {
-                w[lane] = w[lane - 1];
-                for row in vs.iter_mut().take(M::NVAR) {
-                    row[lane] = row[lane - 1];
-                }
-            }
-            if M::NEEDS_FACE {
-                for f in &mut face {
-                    f[lane] = f[lane - 1];
-                }
-            }
-            continue;
-        }
-        prev = id;
-        for (i, &vi) in tri.v.iter().enumerate() {
-            iw[i][lane] = tri.inv_w[i];
-            let src = &ctx.verts[vi as usize].var;
-            for (row, &x) in vv[i].iter_mut().zip(src).take(M::NVAR) {
-                row[lane] = x;
-            }
+        // Edge values along the row: exact in f64 (they are integers below
+        // 2⁵⁰), then rounded to f32 exactly as `e as f32` rounds the i64.
+        let e = tri.edges_at(x0, y);
+        let ef: [F8; 3] =
+            std::array::from_fn(|i| F8(LANE_F64.map(|l| (e[i] + tri.ex[i] * l) as f32)));
+        let q = [
+            ef[0] * F8::splat(tri.inv_w[0]),
+            ef[1] * F8::splat(tri.inv_w[1]),
+            ef[2] * F8::splat(tri.inv_w[2]),
+        ];
+        let inv = (q[0] + q[1] + q[2]).recip();
+        let bary = [q[0] * inv, q[1] * inv, q[2] * inv];
+        let [a, b, c] = tri.v.map(|i| &ctx.verts[i as usize].var);
+        for k in 0..M::NVAR {
+            let v =
+                bary[0] * F8::splat(a[k]) + bary[1] * F8::splat(b[k]) + bary[2] * F8::splat(c[k]);
+            var[k] = if whole { v } else { hit.select(v, var[k]) };
         }
         if M::NEEDS_FACE {
             let f = ctx.face(id, tri);
-            (face[0][lane], face[1][lane], face[2][lane]) = (f.x, f.y, f.z);
+            for (slot, x) in face.iter_mut().zip([f.x, f.y, f.z]) {
+                *slot = hit.select(F8::splat(x), *slot);
+            }
         }
         if object == NONE {
             object = tri.object;
@@ -825,47 +990,101 @@ fn shade_group<M: Mode, const LOBE: u8>(
             one_object = false;
         }
     }
-    let q = [
-        F8(ef[0]) * F8(iw[0]),
-        F8(ef[1]) * F8(iw[1]),
-        F8(ef[2]) * F8(iw[2]),
-    ];
-    let inv = (q[0] + q[1] + q[2]).recip();
-    let bary = [q[0] * inv, q[1] * inv, q[2] * inv];
-    let mut var = [F8::splat(0.0); MAX_VARYINGS];
-    for k in 0..M::NVAR {
-        var[k] = bary[0] * F8(vv[0][k]) + bary[1] * F8(vv[1][k]) + bary[2] * F8(vv[2][k]);
-    }
-    let colour: [[f32; LANES]; 3] = if one_object {
+    let colour = if one_object {
         let o = &ctx.objects[object as usize];
-        let c =
-            fragment::<M, F8, LOBE>(ctx, o, &var, V3::new(F8(face[0]), F8(face[1]), F8(face[2])));
-        [c.x.0, c.y.0, c.z.0]
+        fragment::<M, F8, LOBE>(ctx, o, &var, V3::new(face[0], face[1], face[2]))
     } else {
-        let mut c = [[0.0f32; LANES]; 3];
+        let mut c = V3::<F8>::splat(Vec3::ZERO);
         for (lane, &id) in ids.iter().enumerate() {
             if id == NONE {
                 continue;
             }
             let o = &ctx.objects[ctx.tri(id).object as usize];
             let v: [f32; MAX_VARYINGS] = std::array::from_fn(|k| var[k].0[lane]);
-            let f = V3::new(face[0][lane], face[1][lane], face[2][lane]);
+            let f = V3::new(face[0].0[lane], face[1].0[lane], face[2].0[lane]);
             let r = fragment::<M, f32, LOBE>(ctx, o, &v, f);
-            (c[0][lane], c[1][lane], c[2][lane]) = (r.x, r.y, r.z);
+            (c.x.0[lane], c.y.0[lane], c.z.0[lane]) = (r.x, r.y, r.z);
         }
         c
     };
-    for (lane, (px, &id)) in out.chunks_exact_mut(4).zip(ids).enumerate() {
-        if id == NONE {
-            px.copy_from_slice(&ctx.background);
-        } else {
-            px.copy_from_slice(&[
-                encode_srgb8(colour[0][lane]),
-                encode_srgb8(colour[1][lane]),
-                encode_srgb8(colour[2][lane]),
-                255,
-            ]);
+    let e = ctx.srgb;
+    let (r, g, b) = (
+        e.encode_lanes::<AVX2>(colour.x),
+        e.encode_lanes::<AVX2>(colour.y),
+        e.encode_lanes::<AVX2>(colour.z),
+    );
+    std::array::from_fn(|l| {
+        let px = r[l] | g[l] << 8 | b[l] << 16 | 0xff00_0000;
+        (px & !empty[l]) | (background & empty[l])
+    })
+}
+
+#[cfg(test)]
+pub(crate) mod tests {
+    use glam::{DAffine3, DVec3};
+
+    use crate::geometry::{icosphere, torus, uv_sphere};
+    use crate::{Light, Material, Object, RenderOptions, Renderer, Scene, Shading, SpecularModel};
+
+    thread_local! {
+        /// Forces the portable build of the band loops on this thread (the
+        /// frame runs on it when `threads` is 1).
+        pub(crate) static PORTABLE: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+    }
+
+    fn frame(scene: &Scene, mode: Shading, portable: bool) -> Vec<u8> {
+        PORTABLE.with(|p| p.set(portable));
+        let opts = RenderOptions {
+            threads: 1,
+            ..RenderOptions::new(203, 150, mode)
+        };
+        let img = Renderer::new().render(scene, &opts).unwrap();
+        PORTABLE.with(|p| p.set(false));
+        img.as_rgba().to_vec()
+    }
+
+    /// The AVX2 build (gathers, movemasks, 256-bit lanes) and the portable
+    /// one give the same bits. Meaningful where the CPU has AVX2, as on the
+    /// machines this was written on; elsewhere both runs are portable.
+    #[test]
+    fn avx2_and_portable_builds_agree_bit_for_bit() {
+        let glossy = Scene::with_object(Object::new(uv_sphere(48, 24).unwrap()));
+        let mut mixed = Scene::with_object(
+            Object::new(torus(40, 20).unwrap())
+                .with_model(DAffine3::from_translation(DVec3::new(-0.6, 0.0, 0.0))),
+        );
+        mixed.objects.push(
+            Object::new(icosphere(2).unwrap())
+                .with_model(DAffine3::from_scale(DVec3::new(0.7, 0.5, 0.6)))
+                .with_material(Material {
+                    specular: SpecularModel::Blinn,
+                    shininess: 300.0,
+                    ..Material::default()
+                }),
+        );
+        mixed.objects.push(
+            Object::new(uv_sphere(16, 8).unwrap())
+                .with_model(DAffine3::from_translation(DVec3::new(0.8, 0.3, 0.2)))
+                .with_material(Material {
+                    ks: 0.0,
+                    ..Material::default()
+                }),
+        );
+        mixed.lights.push(Light::Point {
+            position: DVec3::new(-2.0, 1.0, 2.0),
+            color: glam::Vec3::new(0.5, 0.4, 0.3),
+        });
+        for (name, scene) in [("glossy sphere", glossy), ("mixed objects", mixed)] {
+            for mode in [
+                Shading::Flat,
+                Shading::Gouraud,
+                Shading::Phong,
+                Shading::Exact,
+            ] {
+                let (fast, portable) = (frame(&scene, mode, false), frame(&scene, mode, true));
+                let differ = fast.iter().zip(&portable).filter(|(a, b)| a != b).count();
+                assert_eq!(differ, 0, "{name}, {mode}: {differ} bytes differ");
+            }
         }
     }
-    covered
 }

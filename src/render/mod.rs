@@ -107,6 +107,9 @@ pub struct Skips {
     /// Draw the nearest object first and skip, band by band, triangles
     /// that lie wholly behind what it drew.
     pub occlusion: bool,
+    /// Skip the specular power for eight pixels at once where all of them
+    /// are so far from the highlight that it is exactly 0.
+    pub dark_specular: bool,
 }
 
 impl Skips {
@@ -118,6 +121,7 @@ impl Skips {
         specialize_materials: true,
         empty_bands: true,
         occlusion: true,
+        dark_specular: true,
     };
     /// Every skip off: the plain pipeline, for measurement and tests.
     pub const NONE: Skips = Skips {
@@ -127,6 +131,7 @@ impl Skips {
         specialize_materials: false,
         empty_bands: false,
         occlusion: false,
+        dark_specular: false,
     };
 }
 

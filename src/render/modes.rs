@@ -52,7 +52,11 @@ impl ObjectUniforms {
         scene: &crate::Scene,
         opts: &crate::RenderOptions,
     ) -> crate::Result<Self> {
-        let params = SurfaceParams::new(&o.material);
+        let params = if opts.skips.dark_specular {
+            SurfaceParams::new(&o.material)
+        } else {
+            SurfaceParams::new(&o.material).without_spec_cutoff()
+        };
         let nm = o.normal_matrix()?;
         // World bounding sphere: the Frobenius norm bounds the stretch.
         let (c, r) = o.mesh.bounding_sphere();

@@ -4,7 +4,7 @@
 
 use glam::Vec3;
 
-use super::lanes::{Real, V3};
+use super::lanes::{pow01_zero_below, Real, V3};
 
 use crate::scene::{Light, Material, Scene, SpecularModel};
 
@@ -53,6 +53,9 @@ pub struct SurfaceParams {
     diffuse: Vec3,
     ks: f32,
     shininess: f32,
+    /// Where every lane's specular cosine is below this, the specular term
+    /// is exactly 0 and is skipped (see [`pow01_zero_below`]); 0 never skips.
+    spec_cutoff: f32,
     model: SpecularModel,
 }
 
@@ -64,7 +67,17 @@ impl SurfaceParams {
             diffuse: m.kd * m.albedo,
             ks: m.ks,
             shininess: m.shininess,
+            spec_cutoff: pow01_zero_below(m.shininess),
             model: m.specular,
+        }
+    }
+
+    /// The same, always evaluating the specular power (for tests of the
+    /// skip).
+    pub(crate) fn without_spec_cutoff(self) -> Self {
+        SurfaceParams {
+            spec_cutoff: 0.0,
+            ..self
         }
     }
 
@@ -150,9 +163,13 @@ pub(crate) fn shade_lanes<R: Real, const LOBE: u8>(
                 n.dot(l.add(v).normalize_or(zero))
             };
             // max(0, cos)^s; rounding can put cos a hair above 1.
-            let spec =
-                R::splat(s.ks) * cos.max(R::splat(0.0)).min(R::splat(1.0)).pow01(s.shininess);
-            k = k.add(V3::new(spec, spec, spec));
+            let x = cos.max(R::splat(0.0)).min(R::splat(1.0));
+            // Far from the highlight the power is exactly 0: skip it (adding
+            // +0 would change nothing where the light counts, ndl > 0).
+            if !x.all_below(s.spec_cutoff) {
+                let spec = R::splat(s.ks) * x.pow01(s.shininess);
+                k = k.add(V3::new(spec, spec, spec));
+            }
         }
         // Neither diffuse nor specular light from behind the surface.
         let lit = c.add(V3::splat(color).mul(k));

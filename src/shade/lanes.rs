@@ -27,6 +27,8 @@ pub(crate) trait Real:
     fn if_positive(self, a: Self, b: Self) -> Self;
     /// Lane-wise `self^e` for `self` in [0, 1] (see [`pow01`]).
     fn pow01(self, e: f32) -> Self;
+    /// Whether every lane is below `c`.
+    fn all_below(self, c: f32) -> bool;
 }
 
 impl Real for f32 {
@@ -69,6 +71,10 @@ impl Real for f32 {
     #[inline(always)]
     fn pow01(self, e: f32) -> Self {
         pow01(self, e)
+    }
+    #[inline(always)]
+    fn all_below(self, c: f32) -> bool {
+        self < c
     }
 }
 
@@ -150,6 +156,68 @@ impl Real for F8 {
     #[inline(always)]
     fn pow01(self, e: f32) -> Self {
         F8(self.0.map(|x| pow01(x, e)))
+    }
+    #[inline(always)]
+    fn all_below(self, c: f32) -> bool {
+        // No short cut per lane: one comparison of all eight.
+        self.0.iter().fold(true, |all, &x| all & (x < c))
+    }
+}
+
+/// Lane `l` of a mask (all ones or all zeros per lane) as bit `l`; `AVX2`
+/// (set only where the CPU has it) makes it one instruction.
+#[inline(always)]
+pub(crate) fn movemask<const AVX2: bool>(m: [u32; LANES]) -> u32 {
+    #[cfg(target_arch = "x86_64")]
+    if AVX2 {
+        // SAFETY: `AVX2` is only set where the CPU has AVX2.
+        return unsafe { x86::movemask(m) };
+    }
+    m.iter()
+        .enumerate()
+        .fold(0, |acc, (l, &x)| acc | ((x >> 31) << l))
+}
+
+/// `table[idx[l]]` for every lane; `AVX2` (set only where the CPU has it)
+/// makes it one gather instruction.
+///
+/// # Safety
+/// Every index must be below `table.len()` (the AVX2 path does not check).
+#[inline(always)]
+pub(crate) unsafe fn gather<const AVX2: bool>(table: &[u32], idx: [u32; LANES]) -> [u32; LANES] {
+    #[cfg(target_arch = "x86_64")]
+    if AVX2 {
+        // SAFETY: indices in bounds (the caller's promise), AVX2 present.
+        return unsafe { x86::gather(table, idx) };
+    }
+    idx.map(|i| table[i as usize])
+}
+
+#[cfg(target_arch = "x86_64")]
+mod x86 {
+    use super::LANES;
+    use std::arch::x86_64::*;
+
+    #[inline]
+    #[target_feature(enable = "avx2")]
+    pub(super) unsafe fn movemask(m: [u32; LANES]) -> u32 {
+        // SAFETY: an unaligned load of eight u32s that exist.
+        let v = unsafe { _mm256_loadu_si256(m.as_ptr().cast()) };
+        _mm256_movemask_ps(_mm256_castsi256_ps(v)) as u32
+    }
+
+    #[inline]
+    #[target_feature(enable = "avx2")]
+    pub(super) unsafe fn gather(table: &[u32], idx: [u32; LANES]) -> [u32; LANES] {
+        let mut out = [0u32; LANES];
+        // SAFETY: unaligned loads and stores of eight u32s that exist; the
+        // gathered indices are in bounds (the caller's promise).
+        unsafe {
+            let i = _mm256_loadu_si256(idx.as_ptr().cast());
+            let g = _mm256_i32gather_epi32::<4>(table.as_ptr().cast(), i);
+            _mm256_storeu_si256(out.as_mut_ptr().cast(), g);
+        }
+        out
     }
 }
 
@@ -254,7 +322,11 @@ pub(crate) fn pow01(x: f32, e: f32) -> f32 {
     // Round to nearest with the 1.5·2²³ trick: two additions, which
     // vectorize everywhere (`round` is a library call without SSE4.1).
     const MAGIC: f32 = 12_582_912.0;
-    let j = (y + MAGIC) - MAGIC;
+    let t = y + MAGIC;
+    let j = t - MAGIC;
+    // j as an integer: in t's binade one unit is one bit step (cheaper
+    // than the saturating `as i32`, and the same for y in [-126, 0]).
+    let ji = t.to_bits() as i32 - MAGIC.to_bits() as i32;
     let z = (y - j) * std::f32::consts::LN_2;
     let p = 1.0
         + z * (1.0
@@ -263,7 +335,7 @@ pub(crate) fn pow01(x: f32, e: f32) -> f32 {
                     + z * (1.0 / 24.0
                         + z * (1.0 / 120.0
                             + z * (1.0 / 720.0 + z * (1.0 / 5040.0 + z * (1.0 / 40320.0))))))));
-    let scale = f32::from_bits(((j as i32 + 127) as u32) << 23);
+    let scale = f32::from_bits(((ji + 127) as u32) << 23);
     let r = if y <= -126.0 { 0.0 } else { p * scale };
     // x = 0 (and subnormal x, whose exponent field reads as 2⁻¹²⁷): 0^e.
     if bits < 0x0080_0000 {
@@ -277,9 +349,40 @@ pub(crate) fn pow01(x: f32, e: f32) -> f32 {
     }
 }
 
+/// A bound below which [`pow01`]`(x, e)` is exactly 0: the result flushes
+/// to 0 once `e·log₂x ≤ −126`, that is for `x ≤ 2^(−126/e)`; the bound sits
+/// 10⁻⁴ (relative) under that, far beyond the logarithm's error. It is 0
+/// (nothing is below it) for `e < 1`, where the flush point underflows.
+pub(crate) fn pow01_zero_below(e: f32) -> f32 {
+    if e >= 1.0 && e.is_finite() {
+        ((-126.0 / e as f64).exp2() * (1.0 - 1e-4)) as f32
+    } else {
+        0.0
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn pow01_is_zero_below_its_bound() {
+        for e in [1.0f32, 1.5, 2.0, 7.3, 16.0, 64.0, 100.0, 500.0, 2000.0, 1e6] {
+            let c = pow01_zero_below(e);
+            assert!(c > 0.0, "{e}");
+            // Every bit pattern just under the bound, and a sweep below it.
+            let top = c.to_bits();
+            for bits in (top.saturating_sub(200_000)..top).chain((0..top).step_by(4099)) {
+                let x = f32::from_bits(bits);
+                assert_eq!(pow01(x, e), 0.0, "{x:e}^{e}");
+            }
+            // And the bound is tight: a little above the flush point, not 0.
+            let above = ((-126.0 / e as f64).exp2() * 1.01) as f32;
+            assert!(pow01(above.min(1.0), e) > 0.0, "{above:e}^{e}");
+        }
+        assert_eq!(pow01_zero_below(0.5), 0.0);
+        assert_eq!(pow01_zero_below(0.0), 0.0);
+    }
 
     #[test]
     fn pow01_is_accurate_over_the_range_shading_uses() {

@@ -9,6 +9,8 @@
 
 use std::sync::OnceLock;
 
+use super::lanes::{gather, F8, LANES};
+
 /// The sRGB transfer function (linear → encoded) for `c` in [0, 1].
 pub fn encode_srgb(c: f64) -> f64 {
     if c < 0.0031308 {
@@ -64,36 +66,41 @@ fn thresholds() -> &'static [u32; 255] {
 /// 2¹⁵ consecutive bit patterns holds at most one decision threshold (the
 /// levels are never that dense), so a bucket's level is its lowest level
 /// plus one comparison.
+///
+/// An entry packs `level << 16 | offset`: the bucket's lowest level, and
+/// the offset of the next level's threshold inside the bucket (`0x8000`,
+/// never reached, where there is none). Non-negative floats order like
+/// their bits, so `c ≥ threshold` is `bits & 0x7fff ≥ offset`: integer
+/// operations only, which vectorize, and one 32-bit gather per lane.
 struct Table {
-    /// Per bucket: the lowest level of any float in it, and the threshold
-    /// inside it to the next level (infinity where there is none).
-    buckets: Vec<(f32, u8)>,
+    packed: Vec<u32>,
 }
 
 const SHIFT: u32 = 15;
+const LOW: u32 = (1 << SHIFT) - 1;
 
 fn table() -> &'static Table {
     static T: OnceLock<Table> = OnceLock::new();
     T.get_or_init(|| {
         let th = thresholds();
         let n = (1.0f32.to_bits() >> SHIFT) as usize + 1;
-        let mut buckets = Vec::with_capacity(n);
+        let mut packed = Vec::with_capacity(n);
         for b in 0..n as u32 {
             let (lo, hi) = (b << SHIFT, ((b + 1) << SHIFT) - 1);
             let level = encode_srgb8_exact(f32::from_bits(lo));
             // The threshold of level + 1, if it falls inside this bucket.
-            let next = th
+            let offset = th
                 .get(level as usize)
                 .copied()
                 .filter(|&t| t > lo && t <= hi)
-                .map_or(f32::INFINITY, f32::from_bits);
+                .map_or(1 << SHIFT, |t| t - lo);
             debug_assert!(
                 th.get(level as usize + 1).is_none_or(|&t| t > hi),
                 "two thresholds in bucket {b}"
             );
-            buckets.push((next, level));
+            packed.push((level as u32) << 16 | offset);
         }
-        Table { buckets }
+        Table { packed }
     })
 }
 
@@ -101,10 +108,56 @@ fn table() -> &'static Table {
 /// and one comparison.
 #[inline]
 pub fn encode_srgb8(c: f32) -> u8 {
-    // NaN, negatives and -0.0 → 0; above 1 → 1.
-    let c = if c > 0.0 { c.min(1.0) } else { 0.0 };
-    let (next, level) = table().buckets[(c.to_bits() >> SHIFT) as usize];
-    level + (c >= next) as u8
+    encoder().encode(c)
+}
+
+/// The table of [`encode_srgb8`], fetched once: inner loops hold one of
+/// these so that the per-channel cost is the load and the comparison, not
+/// the `OnceLock` check.
+#[derive(Clone, Copy)]
+pub(crate) struct Encoder {
+    packed: &'static [u32],
+}
+
+/// The encoder (builds the table on first use).
+pub(crate) fn encoder() -> Encoder {
+    Encoder {
+        packed: &table().packed,
+    }
+}
+
+/// The bits of `c` clamped to [0, 1] (NaN, negatives and -0.0 → +0).
+#[inline(always)]
+fn clamped_bits(c: f32) -> u32 {
+    // Two selects, which vectorize (NaN fails the first).
+    let c = if c > 0.0 { c } else { 0.0 };
+    (if c < 1.0 { c } else { 1.0 }).to_bits()
+}
+
+/// The level of clamped bits from their table entry.
+#[inline(always)]
+fn level(bits: u32, entry: u32) -> u32 {
+    (entry >> 16) + ((bits & LOW) >= (entry & 0xffff)) as u32
+}
+
+impl Encoder {
+    /// [`encode_srgb8`].
+    #[inline(always)]
+    pub fn encode(self, c: f32) -> u8 {
+        let bits = clamped_bits(c);
+        level(bits, self.packed[(bits >> SHIFT) as usize]) as u8
+    }
+
+    /// [`encode_srgb8`] on eight lanes, as `u32` levels; `AVX2` (set only
+    /// where the CPU has it) gathers the entries in one instruction.
+    #[inline(always)]
+    pub fn encode_lanes<const AVX2: bool>(self, c: F8) -> [u32; LANES] {
+        let bits = c.0.map(clamped_bits);
+        let idx = bits.map(|b| b >> SHIFT);
+        // SAFETY: clamped bits are at most 1.0's, whose bucket is the last.
+        let entries = unsafe { gather::<AVX2>(self.packed, idx) };
+        std::array::from_fn(|l| level(bits[l], entries[l]))
+    }
 }
 
 #[cfg(test)]
@@ -155,6 +208,31 @@ mod tests {
         ] {
             assert_eq!(encode_srgb8(c), encode_srgb8_exact(c), "c = {c}");
         }
+    }
+
+    #[test]
+    fn lanes_equal_scalars_on_both_paths() {
+        let e = encoder();
+        let mut bits = 0u32;
+        let mut lanes = [0.0f32; LANES];
+        let mut n = 0;
+        let check = |lanes: [f32; LANES]| {
+            let want = lanes.map(|c| encode_srgb8(c) as u32);
+            assert_eq!(e.encode_lanes::<false>(F8(lanes)), want, "{lanes:?}");
+            #[cfg(target_arch = "x86_64")]
+            if std::arch::is_x86_feature_detected!("avx2") {
+                assert_eq!(e.encode_lanes::<true>(F8(lanes)), want, "{lanes:?}");
+            }
+        };
+        while bits <= 1.0f32.to_bits() {
+            lanes[n % LANES] = f32::from_bits(bits);
+            n += 1;
+            if n % LANES == 0 {
+                check(lanes);
+            }
+            bits += 997;
+        }
+        check([f32::NAN, -1.0, -0.0, 0.0, 1.0, 2.0, f32::INFINITY, 0.5]);
     }
 
     #[test]
