@@ -41,7 +41,9 @@ impl Edge {
         }
     }
 
-    /// The edge value at a fixed-point position.
+    /// The edge value at a fixed-point position (the renderer keeps the
+    /// same values as exact `f64` planes; the tests check spans with this).
+    #[cfg(test)]
     #[inline]
     pub fn eval(&self, x: i64, y: i64) -> i64 {
         self.a * x + self.b * y + self.c
@@ -193,6 +195,7 @@ impl Setup {
 
     /// The three edge values at the centre of pixel `(x, y)` (without the
     /// fill-rule bias); they sum to twice the triangle's area.
+    #[cfg(test)]
     #[inline]
     pub fn edge_values(&self, x: i32, y: i32) -> [i64; 3] {
         let one = SUBPIXEL_ONE;

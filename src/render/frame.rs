@@ -37,7 +37,10 @@ struct Screen {
 /// A triangle ready for the bands.
 #[derive(Clone, Copy)]
 struct Tri {
-    setup: Setup,
+    /// Inclusive pixel box `[x0, y0, x1, y1]`, inside the viewport.
+    bbox: [i32; 4],
+    /// The fill rule: a pixel is inside edge `i` when `E_i ≥ bias[i]`.
+    bias: [f64; 3],
     /// Vertex indices in the setup's canonical order.
     v: [u32; 3],
     inv_w: [f32; 3],
@@ -107,6 +110,65 @@ impl Tri {
         let (x, y) = (x as f64, y as f64);
         std::array::from_fn(|i| self.ex[i] * x + self.ey[i] * y + self.e0[i])
     }
+
+    /// The covered pixels of row `y`, exactly as [`Setup::span`] finds them
+    /// (the same integers, held in `f64`, where they are exact).
+    #[inline(always)]
+    fn span(&self, y: i32) -> Option<(i32, i32)> {
+        let (mut x0, mut x1) = (self.bbox[0] as f64, self.bbox[2] as f64);
+        for i in 0..3 {
+            // Need ex·x ≥ n with n = bias − (ey·y + e0).
+            let n = self.bias[i] - (self.ey[i] * y as f64 + self.e0[i]);
+            let d = self.ex[i];
+            if d > 0.0 {
+                x0 = x0.max(first_at_least(n, d));
+            } else if d < 0.0 {
+                x1 = x1.min(last_at_most(-n, -d));
+            } else if n > 0.0 {
+                return None;
+            }
+        }
+        (x0 <= x1).then_some((x0 as i32, x1 as i32))
+    }
+
+    /// Calls `f(y, x0, x1)` for every non-empty span in rows `y0..=y1`
+    /// (clamped to the bounding box).
+    #[inline(always)]
+    fn for_each_span(&self, y0: i32, y1: i32, mut f: impl FnMut(i32, i32, i32)) {
+        for y in y0.max(self.bbox[1])..=y1.min(self.bbox[3]) {
+            if let Some((x0, x1)) = self.span(y) {
+                f(y, x0, x1);
+            }
+        }
+    }
+}
+
+/// The smallest integer `x` with `d·x ≥ n` (`d > 0`; integers in `f64`
+/// below 2⁵⁰, so products and comparisons are exact): the truncated
+/// quotient is within one of it, and two checks make it exact.
+#[inline(always)]
+fn first_at_least(n: f64, d: f64) -> f64 {
+    let mut x = (n / d).trunc();
+    while d * x < n {
+        x += 1.0;
+    }
+    while d * (x - 1.0) >= n {
+        x -= 1.0;
+    }
+    x
+}
+
+/// The largest integer `x` with `d·x ≤ n` (`d > 0`).
+#[inline(always)]
+fn last_at_most(n: f64, d: f64) -> f64 {
+    let mut x = (n / d).trunc();
+    while d * x > n {
+        x -= 1.0;
+    }
+    while d * (x + 1.0) <= n {
+        x += 1.0;
+    }
+    x
 }
 
 impl Chunk {
@@ -167,7 +229,8 @@ impl Chunk {
         let zy = (d2.2 * d1.0 - d1.2 * d2.0) / det;
         let id = base + self.tris.len() as u32;
         let tri = Tri {
-            setup,
+            bbox: setup.bbox,
+            bias: setup.edges.map(|e| e.bias as f64),
             v,
             inv_w: s.map(|q| q.inv_w),
             z0: p[0].2 as f32,
@@ -185,8 +248,8 @@ impl Chunk {
             face,
         };
         let (b0, b1) = (
-            tri.setup.bbox[1] as usize / BAND_ROWS,
-            tri.setup.bbox[3] as usize / BAND_ROWS,
+            tri.bbox[1] as usize / BAND_ROWS,
+            tri.bbox[3] as usize / BAND_ROWS,
         );
         for bin in &mut self.bins[b0..=b1] {
             bin.push(id);
@@ -672,18 +735,18 @@ fn band_body<M: Mode, const LOBE: u8, const AVX2: bool>(
                 // Hidden if every pixel it could cover is already nearer than
                 // its nearest vertex (with a margin for plane rounding).
                 let (b0, b1) = (
-                    tri.setup.bbox[0] as usize / OCCLUSION_BLOCK,
-                    tri.setup.bbox[2] as usize / OCCLUSION_BLOCK,
+                    tri.bbox[0] as usize / OCCLUSION_BLOCK,
+                    tri.bbox[2] as usize / OCCLUSION_BLOCK,
                 );
                 if s.far[b0..=b1].iter().all(|&f| f < tri.zmin - 1e-6) {
                     continue;
                 }
             }
-            if deferred && tri.setup.bbox[2] - tri.setup.bbox[0] < SMALL {
+            if deferred && tri.bbox[2] - tri.bbox[0] < SMALL {
                 raster_small(tri, t, y0, y1, w, keys);
                 continue;
             }
-            tri.setup.for_each_span(y0, y1, |y, xa, xb| {
+            tri.for_each_span(y0, y1, |y, xa, xb| {
                 let row = (y - y0) as usize * w;
                 let zr = tri.z0 + tri.zy * (y as f32 + 0.5 - tri.y0);
                 if deferred {
@@ -803,8 +866,8 @@ const SMALL: i32 = 16;
 /// [`Setup::span`] pass.
 #[inline(always)]
 fn raster_small(tri: &Tri, t: u32, y0: i32, y1: i32, w: usize, keys: &mut [u64]) {
-    let [bx0, by0, bx1, by1] = tri.setup.bbox;
-    let bias = tri.setup.edges.map(|e| e.bias as f64);
+    let [bx0, by0, bx1, by1] = tri.bbox;
+    let bias = tri.bias;
     for y in y0.max(by0)..=y1.min(by1) {
         let row = (y - y0) as usize * w;
         let zr = tri.z0 + tri.zy * (y as f32 + 0.5 - tri.y0);
@@ -834,7 +897,7 @@ fn raster_small(tri: &Tri, t: u32, y0: i32, y1: i32, w: usize, keys: &mut [u64])
 /// Perspective-correct varyings of one pixel of a triangle.
 #[inline(always)]
 fn interpolate<M: Mode>(ctx: &Ctx, tri: &Tri, x: i32, y: i32) -> Varyings {
-    let e = tri.setup.edge_values(x, y);
+    let e = tri.edges_at(x, y);
     // Screen barycentrics are e_i / area; the area cancels in the
     // perspective normalization.
     let q = [
