@@ -1024,3 +1024,43 @@ fn projection_oracle_matches_camera_conventions() {
     let y_win = (1.0 - p.y / p.w) * 0.5 * SIZE as f64;
     assert!((SIZE as f64 / 2.0 - y_win - sphere_silhouette_radius()).abs() < 1e-9);
 }
+
+/// The renderer's own rasterization (narrow triangles by edge functions on
+/// four or eight lanes, wider ones by spans, all in exact `f64`) covers
+/// exactly the pixels of the integer reference path (`rasterize`), pixel
+/// by pixel, for triangles from sub-pixel to hundreds of pixels across.
+#[test]
+fn renderer_coverage_equals_the_integer_rasterizer_pixel_for_pixel() {
+    let meshes = [
+        uv_sphere(6, 3).unwrap(),
+        uv_sphere(40, 20).unwrap(),
+        uv_sphere(128, 64).unwrap(),
+        icosphere(4).unwrap(),
+        torus(64, 32).unwrap(),
+    ];
+    for (w, h) in [(SIZE, SIZE), (613, 457)] {
+        for mesh in &meshes {
+            let win = project(mesh, w, h);
+            let tris: Vec<[Vec2; 3]> = mesh
+                .triangles()
+                .iter()
+                .map(|t| t.map(|i| win[i as usize]))
+                .collect();
+            let want = Coverage::of(w, h, &tris);
+            let scene = Scene::with_object(Object::new(mesh.clone()));
+            let got = Renderer::new()
+                .coverage(&scene, &RenderOptions::new(w, h, Shading::Phong))
+                .unwrap();
+            let differ: Vec<usize> = (0..got.len())
+                .filter(|&i| got[i] != (want.count[i] > 0))
+                .collect();
+            assert!(
+                differ.is_empty(),
+                "{} at {w}x{h}: {} pixels differ, first at {:?}",
+                mesh.name(),
+                differ.len(),
+                differ.first().map(|&i| (i % w as usize, i / w as usize))
+            );
+        }
+    }
+}

@@ -3,7 +3,7 @@
 
 use glam::I64Vec2;
 
-use super::fixed::SUBPIXEL_ONE;
+use super::fixed::{SUBPIXEL_BITS, SUBPIXEL_ONE};
 
 /// The winding of a triangle as seen on screen.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -50,7 +50,9 @@ impl Edge {
     }
 }
 
-/// Floor and ceiling of `n / d` for `d ≠ 0`, exact in integers.
+/// Floor and ceiling of `n / d` for `d ≠ 0`, exact in integers (the oracle
+/// of the tests; setup divides by a power of two with shifts).
+#[cfg(test)]
 #[inline]
 fn div_floor(n: i64, d: i64) -> i64 {
     let q = n / d;
@@ -61,6 +63,7 @@ fn div_floor(n: i64, d: i64) -> i64 {
     }
 }
 
+#[cfg(test)]
 #[inline]
 fn div_ceil(n: i64, d: i64) -> i64 {
     -div_floor(-n, d)
@@ -115,6 +118,7 @@ impl Setup {
     /// Sets up a triangle from snapped window positions (y down). Returns
     /// `None` for zero area or when no pixel centre of the viewport can be
     /// covered, else the setup and the on-screen winding of the input order.
+    #[inline]
     pub fn new(v: [I64Vec2; 3], width: u32, height: u32) -> Option<(Setup, Winding)> {
         let cross = (v[1] - v[0]).perp_dot(v[2] - v[0]);
         if cross == 0 {
@@ -132,8 +136,10 @@ impl Setup {
         let min = v[0].min(v[1]).min(v[2]);
         let max = v[0].max(v[1]).max(v[2]);
         // Pixel i is a candidate when its centre i·ONE + ONE/2 lies in [min, max].
-        let lo = |m: i64| div_ceil(m - half, SUBPIXEL_ONE);
-        let hi = |m: i64| div_floor(m - half, SUBPIXEL_ONE);
+        // Floor division by the power of two is an arithmetic shift (exact
+        // for negative values too); the ceiling is the negated floor.
+        let lo = |m: i64| -((half - m) >> SUBPIXEL_BITS);
+        let hi = |m: i64| (m - half) >> SUBPIXEL_BITS;
         let bbox = [
             lo(min.x).max(0),
             lo(min.y).max(0),
@@ -232,6 +238,23 @@ mod tests {
             let d = ((seed >> 20) & ((1 << ((seed >> 58) % 34)) - 1)) as i64 + 1;
             assert_eq!(first_at_least(n, d), div_ceil(n, d), "{n}/{d}");
             assert_eq!(last_at_most(n, d), div_floor(n, d), "{n}/{d}");
+        }
+    }
+
+    #[test]
+    fn bounding_box_shifts_are_floor_and_ceiling_division() {
+        let half = SUBPIXEL_ONE / 2;
+        for m in -5000i64..5000 {
+            assert_eq!(
+                -((half - m) >> SUBPIXEL_BITS),
+                div_ceil(m - half, SUBPIXEL_ONE),
+                "{m}"
+            );
+            assert_eq!(
+                (m - half) >> SUBPIXEL_BITS,
+                div_floor(m - half, SUBPIXEL_ONE),
+                "{m}"
+            );
         }
     }
 

@@ -743,7 +743,12 @@ fn band_body<M: Mode, const LOBE: u8, const AVX2: bool>(
                 }
             }
             if deferred && tri.bbox[2] - tri.bbox[0] < SMALL {
-                raster_small(tri, t, y0, y1, w, keys);
+                // Most small triangles are at most four pixels wide.
+                if tri.bbox[2] - tri.bbox[0] < 4 {
+                    raster_small::<4>(tri, t, y0, y1, w, keys);
+                } else {
+                    raster_small::<LANES>(tri, t, y0, y1, w, keys);
+                }
                 continue;
             }
             tri.for_each_span(y0, y1, |y, xa, xb| {
@@ -865,7 +870,7 @@ const SMALL: i32 = 16;
 /// 2⁵⁰), with the fill rule's bias, so exactly the pixels of
 /// [`Setup::span`] pass.
 #[inline(always)]
-fn raster_small(tri: &Tri, t: u32, y0: i32, y1: i32, w: usize, keys: &mut [u64]) {
+fn raster_small<const N: usize>(tri: &Tri, t: u32, y0: i32, y1: i32, w: usize, keys: &mut [u64]) {
     let [bx0, by0, bx1, by1] = tri.bbox;
     let bias = tri.bias;
     for y in y0.max(by0)..=y1.min(by1) {
@@ -875,21 +880,22 @@ fn raster_small(tri: &Tri, t: u32, y0: i32, y1: i32, w: usize, keys: &mut [u64])
         while x <= bx1 {
             let e = tri.edges_at(x, y);
             let last = (bx1 - x) as f64;
-            let inside: [bool; LANES] = std::array::from_fn(|l| {
+            let inside: [bool; N] = std::array::from_fn(|l| {
                 let lf = LANE_F64[l];
                 (lf <= last)
                     & (e[0] + tri.ex[0] * lf >= bias[0])
                     & (e[1] + tri.ex[1] * lf >= bias[1])
                     & (e[2] + tri.ex[2] * lf >= bias[2])
             });
-            let z = LANE_F32.map(|l| zr + tri.zx * ((x as f32 + l) + 0.5 - tri.x0));
+            let z: [f32; N] =
+                std::array::from_fn(|l| zr + tri.zx * ((x as f32 + LANE_F32[l]) + 0.5 - tri.x0));
             let at = row + x as usize;
-            let slots = &mut keys[at..at + LANES];
+            let slots = &mut keys[at..at + N];
             for ((slot, z), inside) in slots.iter_mut().zip(z).zip(inside) {
                 let k = (*slot).min(key(z, t));
                 *slot = if inside { k } else { *slot };
             }
-            x += LANES as i32;
+            x += N as i32;
         }
     }
 }
