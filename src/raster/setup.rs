@@ -69,35 +69,94 @@ fn div_ceil(n: i64, d: i64) -> i64 {
     -div_floor(-n, d)
 }
 
-/// The smallest `x` with `d·x ≥ n`, for `d > 0`: `ceil(n / d)`. A float
-/// quotient is within one of it (|n| < 2⁵², so the f64 quotient is off by
-/// at most an ulp); integer checks make it exact. Cheaper than `i64`
-/// division, which sits in the per-row loop.
+/// The smallest integer `x` with `d·x ≥ n`, for `d > 0`: `ceil(n / d)`,
+/// with `n` and `d` integers held in `f64` (below 2⁵¹, so products and
+/// comparisons are exact). The truncated float quotient is within one of
+/// the answer (|n| < 2⁵², so it is off by at most an ulp); two exact checks
+/// fix it. Cheaper than integer division, which sits in the per-row loop.
 #[inline(always)]
-fn first_at_least(n: i64, d: i64) -> i64 {
-    // Truncation toward zero (one instruction, unlike `ceil` without
-    // SSE4.1) is within one of the answer; two integer checks fix it.
-    let mut x = (n as f64 / d as f64) as i64;
+fn first_at_least(n: f64, d: f64) -> f64 {
+    let mut x = (n / d).trunc();
     while d * x < n {
-        x += 1;
+        x += 1.0;
     }
-    while d * (x - 1) >= n {
-        x -= 1;
+    while d * (x - 1.0) >= n {
+        x -= 1.0;
     }
     x
 }
 
-/// The largest `x` with `d·x ≤ n`, for `d > 0`: `floor(n / d)`.
+/// The largest integer `x` with `d·x ≤ n`, for `d > 0`: `floor(n / d)`.
 #[inline(always)]
-fn last_at_most(n: i64, d: i64) -> i64 {
-    let mut x = (n as f64 / d as f64) as i64;
+fn last_at_most(n: f64, d: f64) -> f64 {
+    let mut x = (n / d).trunc();
     while d * x > n {
-        x -= 1;
+        x -= 1.0;
     }
-    while d * (x + 1) <= n {
-        x += 1;
+    while d * (x + 1.0) <= n {
+        x += 1.0;
     }
     x
+}
+
+/// A triangle's edge functions at pixel centres as planes in pixel
+/// indices, `E_i(x, y) = ex[i]·x + ey[i]·y + e0[i]`, with the fill rule's
+/// `bias`. The values are the integers of [`Edge::eval`] held in `f64`:
+/// exact (below 2⁵⁰ in the guard band), and free of 64-bit integer
+/// multiplies, which SIMD lacks.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct EdgePlanes {
+    pub ex: [f64; 3],
+    pub ey: [f64; 3],
+    pub e0: [f64; 3],
+    pub bias: [f64; 3],
+}
+
+impl EdgePlanes {
+    /// The three edge values at the centre of pixel `(x, y)`.
+    #[inline(always)]
+    pub fn at(&self, x: i32, y: i32) -> [f64; 3] {
+        let (x, y) = (x as f64, y as f64);
+        std::array::from_fn(|i| self.ex[i] * x + self.ey[i] * y + self.e0[i])
+    }
+
+    /// The covered pixels of row `y` within the inclusive box `bbox`, as an
+    /// inclusive range, computed exactly, or `None` if the row is empty.
+    #[inline(always)]
+    pub fn span(&self, bbox: [i32; 4], y: i32) -> Option<(i32, i32)> {
+        let (mut x0, mut x1) = (bbox[0] as f64, bbox[2] as f64);
+        for i in 0..3 {
+            // Need ex·x ≥ n with n = bias − (ey·y + e0).
+            let n = self.bias[i] - (self.ey[i] * y as f64 + self.e0[i]);
+            let d = self.ex[i];
+            if d > 0.0 {
+                x0 = x0.max(first_at_least(n, d));
+            } else if d < 0.0 {
+                // d·x ≥ n ⇔ (−d)·x ≤ −n.
+                x1 = x1.min(last_at_most(-n, -d));
+            } else if n > 0.0 {
+                return None;
+            }
+        }
+        (x0 <= x1).then_some((x0 as i32, x1 as i32))
+    }
+
+    /// Calls `f(y, x0, x1)` for every non-empty span of `bbox` in rows
+    /// `y0..=y1`.
+    #[inline(always)]
+    pub fn for_each_span(
+        &self,
+        bbox: [i32; 4],
+        y0: i32,
+        y1: i32,
+        mut f: impl FnMut(i32, i32, i32),
+    ) {
+        for y in y0.max(bbox[1])..=y1.min(bbox[3]) {
+            if let Some((x0, x1)) = self.span(bbox, y) {
+                f(y, x0, x1);
+            }
+        }
+    }
 }
 
 /// A set-up triangle: its vertices in canonical order (interior on the
@@ -164,39 +223,30 @@ impl Setup {
         ))
     }
 
-    /// The covered pixels of row `y` as an inclusive range, computed exactly
-    /// from the edge functions, or `None` if the row is empty.
-    #[inline(always)]
-    pub fn span(&self, y: i32) -> Option<(i32, i32)> {
-        let one = SUBPIXEL_ONE;
-        let py = y as i64 * one + one / 2;
-        let (mut x0, mut x1) = (self.bbox[0] as i64, self.bbox[2] as i64);
-        for e in &self.edges {
-            // Need a·(x·ONE + ONE/2) + r ≥ bias with r = b·py + c, i.e.
-            // d·x ≥ n with d = a·ONE.
-            let n = e.bias - e.b * py - e.c - e.a * (one / 2);
-            let d = e.a * one;
-            if d > 0 {
-                x0 = x0.max(first_at_least(n, d));
-            } else if d < 0 {
-                // d·x ≥ n ⇔ (−d)·x ≤ −n.
-                x1 = x1.min(last_at_most(-n, -d));
-            } else if n > 0 {
-                return None;
-            }
+    /// The edge functions as exact `f64` planes in pixel indices.
+    pub(crate) fn planes(&self) -> EdgePlanes {
+        let (one, half) = (SUBPIXEL_ONE, SUBPIXEL_ONE / 2);
+        EdgePlanes {
+            ex: self.edges.map(|e| (e.a * one) as f64),
+            ey: self.edges.map(|e| (e.b * one) as f64),
+            e0: self.edges.map(|e| ((e.a + e.b) * half + e.c) as f64),
+            bias: self.edges.map(|e| e.bias as f64),
         }
-        (x0 <= x1).then_some((x0 as i32, x1 as i32))
+    }
+
+    /// The covered pixels of row `y` as an inclusive range, computed exactly
+    /// from the edge functions, or `None` if the row is empty (the tests
+    /// check it against per-pixel edge tests).
+    #[cfg(test)]
+    pub fn span(&self, y: i32) -> Option<(i32, i32)> {
+        self.planes().span(self.bbox, y)
     }
 
     /// Calls `f(y, x0, x1)` for every non-empty span in rows `y0..=y1`
     /// (clamped to the bounding box).
     #[inline(always)]
-    pub fn for_each_span(&self, y0: i32, y1: i32, mut f: impl FnMut(i32, i32, i32)) {
-        for y in y0.max(self.bbox[1])..=y1.min(self.bbox[3]) {
-            if let Some((x0, x1)) = self.span(y) {
-                f(y, x0, x1);
-            }
-        }
+    pub fn for_each_span(&self, y0: i32, y1: i32, f: impl FnMut(i32, i32, i32)) {
+        self.planes().for_each_span(self.bbox, y0, y1, f);
     }
 
     /// The three edge values at the centre of pixel `(x, y)` (without the
@@ -222,8 +272,9 @@ mod tests {
                 assert_eq!(div_floor(n, d), exact.floor() as i64, "{n}/{d}");
                 assert_eq!(div_ceil(n, d), exact.ceil() as i64, "{n}/{d}");
                 if d > 0 {
-                    assert_eq!(first_at_least(n, d), div_ceil(n, d), "{n}/{d}");
-                    assert_eq!(last_at_most(n, d), div_floor(n, d), "{n}/{d}");
+                    let (nf, df) = (n as f64, d as f64);
+                    assert_eq!(first_at_least(nf, df) as i64, div_ceil(n, d), "{n}/{d}");
+                    assert_eq!(last_at_most(nf, df) as i64, div_floor(n, d), "{n}/{d}");
                 }
             }
         }
@@ -236,8 +287,9 @@ mod tests {
             let n = (seed as i64) >> 12; // |n| < 2^51
                                          // Divisors from 1 (huge quotients, where f64 rounds) to 2^33.
             let d = ((seed >> 20) & ((1 << ((seed >> 58) % 34)) - 1)) as i64 + 1;
-            assert_eq!(first_at_least(n, d), div_ceil(n, d), "{n}/{d}");
-            assert_eq!(last_at_most(n, d), div_floor(n, d), "{n}/{d}");
+            let (nf, df) = (n as f64, d as f64);
+            assert_eq!(first_at_least(nf, df) as i64, div_ceil(n, d), "{n}/{d}");
+            assert_eq!(last_at_most(nf, df) as i64, div_floor(n, d), "{n}/{d}");
         }
     }
 

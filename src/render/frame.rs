@@ -12,7 +12,7 @@ use super::bands::{for_each_band, BAND_ROWS};
 use super::modes::{fragment_dyn, Mode, ObjectUniforms, Varyings};
 use super::{Cull, RenderOptions};
 use crate::raster::clip::{ClipResult, Clipper, Vert, MAX_VARYINGS};
-use crate::raster::setup::{Setup, Winding};
+use crate::raster::setup::{EdgePlanes, Setup, Winding};
 use crate::raster::to_fixed;
 use crate::scene::Scene;
 use crate::shade::equation::lobe;
@@ -39,8 +39,8 @@ struct Screen {
 struct Tri {
     /// Inclusive pixel box `[x0, y0, x1, y1]`, inside the viewport.
     bbox: [i32; 4],
-    /// The fill rule: a pixel is inside edge `i` when `E_i ≥ bias[i]`.
-    bias: [f64; 3],
+    /// The exact edge functions and fill rule.
+    planes: EdgePlanes,
     /// Vertex indices in the setup's canonical order.
     v: [u32; 3],
     inv_w: [f32; 3],
@@ -52,12 +52,6 @@ struct Tri {
     y0: f32,
     /// The smallest vertex depth: no pixel of the triangle is nearer.
     zmin: f32,
-    /// The edge functions at pixel centres as `E_i(x, y) = ex[i]·x +
-    /// ey[i]·y + e0[i]` in `f64`: exact (integers below 2⁵⁰), without
-    /// 64-bit integer multiplies, which SIMD lacks.
-    ex: [f64; 3],
-    ey: [f64; 3],
-    e0: [f64; 3],
     object: u32,
     /// Index into the face normals (flat mode only).
     face: u32,
@@ -101,74 +95,6 @@ struct Chunk {
     bins: Vec<Vec<u32>>,
     /// Input triangles that need clipping: (object, triangle index).
     to_clip: Vec<(u32, u32)>,
-}
-
-impl Tri {
-    /// The three edge values at the centre of pixel `(x, y)`, exactly.
-    #[inline(always)]
-    fn edges_at(&self, x: i32, y: i32) -> [f64; 3] {
-        let (x, y) = (x as f64, y as f64);
-        std::array::from_fn(|i| self.ex[i] * x + self.ey[i] * y + self.e0[i])
-    }
-
-    /// The covered pixels of row `y`, exactly as [`Setup::span`] finds them
-    /// (the same integers, held in `f64`, where they are exact).
-    #[inline(always)]
-    fn span(&self, y: i32) -> Option<(i32, i32)> {
-        let (mut x0, mut x1) = (self.bbox[0] as f64, self.bbox[2] as f64);
-        for i in 0..3 {
-            // Need ex·x ≥ n with n = bias − (ey·y + e0).
-            let n = self.bias[i] - (self.ey[i] * y as f64 + self.e0[i]);
-            let d = self.ex[i];
-            if d > 0.0 {
-                x0 = x0.max(first_at_least(n, d));
-            } else if d < 0.0 {
-                x1 = x1.min(last_at_most(-n, -d));
-            } else if n > 0.0 {
-                return None;
-            }
-        }
-        (x0 <= x1).then_some((x0 as i32, x1 as i32))
-    }
-
-    /// Calls `f(y, x0, x1)` for every non-empty span in rows `y0..=y1`
-    /// (clamped to the bounding box).
-    #[inline(always)]
-    fn for_each_span(&self, y0: i32, y1: i32, mut f: impl FnMut(i32, i32, i32)) {
-        for y in y0.max(self.bbox[1])..=y1.min(self.bbox[3]) {
-            if let Some((x0, x1)) = self.span(y) {
-                f(y, x0, x1);
-            }
-        }
-    }
-}
-
-/// The smallest integer `x` with `d·x ≥ n` (`d > 0`; integers in `f64`
-/// below 2⁵⁰, so products and comparisons are exact): the truncated
-/// quotient is within one of it, and two checks make it exact.
-#[inline(always)]
-fn first_at_least(n: f64, d: f64) -> f64 {
-    let mut x = (n / d).trunc();
-    while d * x < n {
-        x += 1.0;
-    }
-    while d * (x - 1.0) >= n {
-        x -= 1.0;
-    }
-    x
-}
-
-/// The largest integer `x` with `d·x ≤ n` (`d > 0`).
-#[inline(always)]
-fn last_at_most(n: f64, d: f64) -> f64 {
-    let mut x = (n / d).trunc();
-    while d * x > n {
-        x -= 1.0;
-    }
-    while d * (x + 1.0) <= n {
-        x += 1.0;
-    }
-    x
 }
 
 impl Chunk {
@@ -217,8 +143,7 @@ impl Chunk {
             (v, s)
         };
         // Depth plane from the snapped positions, in f64.
-        let one_i = crate::raster::SUBPIXEL_ONE;
-        let one = one_i as f64;
+        let one = crate::raster::SUBPIXEL_ONE as f64;
         let p = s.map(|q| (q.fixed.x as f64 / one, q.fixed.y as f64 / one, q.z as f64));
         let (d1, d2) = (
             (p[1].0 - p[0].0, p[1].1 - p[0].1, p[1].2 - p[0].2),
@@ -230,7 +155,7 @@ impl Chunk {
         let id = base + self.tris.len() as u32;
         let tri = Tri {
             bbox: setup.bbox,
-            bias: setup.edges.map(|e| e.bias as f64),
+            planes: setup.planes(),
             v,
             inv_w: s.map(|q| q.inv_w),
             z0: p[0].2 as f32,
@@ -239,11 +164,6 @@ impl Chunk {
             x0: p[0].0 as f32,
             y0: p[0].1 as f32,
             zmin: s[0].z.min(s[1].z).min(s[2].z),
-            ex: setup.edges.map(|e| (e.a * one_i) as f64),
-            ey: setup.edges.map(|e| (e.b * one_i) as f64),
-            e0: setup
-                .edges
-                .map(|e| ((e.a + e.b) * (one_i / 2) + e.c) as f64),
             object,
             face,
         };
@@ -751,7 +671,7 @@ fn band_body<M: Mode, const LOBE: u8, const AVX2: bool>(
                 }
                 continue;
             }
-            tri.for_each_span(y0, y1, |y, xa, xb| {
+            tri.planes.for_each_span(tri.bbox, y0, y1, |y, xa, xb| {
                 let row = (y - y0) as usize * w;
                 let zr = tri.z0 + tri.zy * (y as f32 + 0.5 - tri.y0);
                 if deferred {
@@ -872,20 +792,20 @@ const SMALL: i32 = 16;
 #[inline(always)]
 fn raster_small<const N: usize>(tri: &Tri, t: u32, y0: i32, y1: i32, w: usize, keys: &mut [u64]) {
     let [bx0, by0, bx1, by1] = tri.bbox;
-    let bias = tri.bias;
+    let bias = tri.planes.bias;
     for y in y0.max(by0)..=y1.min(by1) {
         let row = (y - y0) as usize * w;
         let zr = tri.z0 + tri.zy * (y as f32 + 0.5 - tri.y0);
         let mut x = bx0;
         while x <= bx1 {
-            let e = tri.edges_at(x, y);
+            let e = tri.planes.at(x, y);
             let last = (bx1 - x) as f64;
             let inside: [bool; N] = std::array::from_fn(|l| {
                 let lf = LANE_F64[l];
                 (lf <= last)
-                    & (e[0] + tri.ex[0] * lf >= bias[0])
-                    & (e[1] + tri.ex[1] * lf >= bias[1])
-                    & (e[2] + tri.ex[2] * lf >= bias[2])
+                    & (e[0] + tri.planes.ex[0] * lf >= bias[0])
+                    & (e[1] + tri.planes.ex[1] * lf >= bias[1])
+                    & (e[2] + tri.planes.ex[2] * lf >= bias[2])
             });
             let z: [f32; N] =
                 std::array::from_fn(|l| zr + tri.zx * ((x as f32 + LANE_F32[l]) + 0.5 - tri.x0));
@@ -903,7 +823,7 @@ fn raster_small<const N: usize>(tri: &Tri, t: u32, y0: i32, y1: i32, w: usize, k
 /// Perspective-correct varyings of one pixel of a triangle.
 #[inline(always)]
 fn interpolate<M: Mode>(ctx: &Ctx, tri: &Tri, x: i32, y: i32) -> Varyings {
-    let e = tri.edges_at(x, y);
+    let e = tri.planes.at(x, y);
     // Screen barycentrics are e_i / area; the area cancels in the
     // perspective normalization.
     let q = [
@@ -1031,9 +951,9 @@ fn shade_group<M: Mode, const LOBE: u8, const AVX2: bool>(
         let tri = ctx.tri(id);
         // Edge values along the row: exact in f64 (they are integers below
         // 2⁵⁰), then rounded to f32 exactly as `e as f32` rounds the i64.
-        let e = tri.edges_at(x0, y);
+        let e = tri.planes.at(x0, y);
         let ef: [F8; 3] =
-            std::array::from_fn(|i| F8(LANE_F64.map(|l| (e[i] + tri.ex[i] * l) as f32)));
+            std::array::from_fn(|i| F8(LANE_F64.map(|l| (e[i] + tri.planes.ex[i] * l) as f32)));
         let q = [
             ef[0] * F8::splat(tri.inv_w[0]),
             ef[1] * F8::splat(tri.inv_w[1]),
