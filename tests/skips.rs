@@ -29,6 +29,30 @@ fn ten_spheres() -> Scene {
     s
 }
 
+/// A sphere in front of fourteen small ones placed about its silhouette:
+/// some wholly hidden, some showing a pixel or two, some plainly seen.
+fn peeking() -> Scene {
+    let mut s = Scene::with_object(Object::new(uv_sphere(32, 16).unwrap()));
+    let small = std::sync::Arc::new(icosphere(2).unwrap());
+    for k in 0..14 {
+        // The front sphere's silhouette, seen from z = 3, has an angular
+        // radius of asin(1/3); the small ones (radius 0.1, at z = -1) sit
+        // from 0.8 to 1.06 times that far out.
+        let a = k as f64 * 0.45;
+        let reach = 4.0 * (1.0f64 / 3.0).asin().tan() * (0.8 + 0.02 * k as f64);
+        s.objects.push(Object {
+            mesh: small.clone(),
+            model: DAffine3::from_scale_rotation_translation(
+                DVec3::splat(0.1),
+                DQuat::IDENTITY,
+                DVec3::new(reach * a.cos(), reach * a.sin(), -1.0),
+            ),
+            material: Material::default(),
+        });
+    }
+    s
+}
+
 fn scenes() -> Vec<(&'static str, Scene)> {
     let mut v = vec![
         (
@@ -93,6 +117,7 @@ fn scenes() -> Vec<(&'static str, Scene)> {
     .unwrap()
     .scene;
     v.push(("multi-object scene file", multi));
+    v.push(("spheres peeking out behind one", peeking()));
     v.push((
         "open plane",
         Scene::with_object(Object::new(plane().unwrap()).with_trs(
@@ -158,6 +183,13 @@ fn every_skip_leaves_every_image_unchanged() {
             "occlusion",
             Skips {
                 occlusion: false,
+                ..Skips::ALL
+            },
+        ),
+        (
+            "hidden_objects",
+            Skips {
+                hidden_objects: false,
                 ..Skips::ALL
             },
         ),
@@ -258,6 +290,7 @@ fn deferred_shading_shades_each_visible_pixel_once() {
     // sphere first and hide the rest from forward shading too).
     let in_order = Skips {
         occlusion: false,
+        hidden_objects: false,
         ..Skips::ALL
     };
     let (_, deferred) = frame(&scene, Shading::Phong, in_order);
@@ -289,4 +322,59 @@ fn deferred_shading_shades_each_visible_pixel_once() {
         culled.pixels_shaded * 10 < forward.pixels_shaded * 6,
         "{culled:?} vs {forward:?}"
     );
+}
+
+#[test]
+fn hidden_objects_cost_no_triangles() {
+    // Ten spheres on the view axis: the nearest hides the nine behind it.
+    let mesh = std::sync::Arc::new(uv_sphere(48, 24).unwrap());
+    let mut ten = Scene::default();
+    for k in 0..10 {
+        ten.objects.push(Object {
+            mesh: mesh.clone(),
+            model: DAffine3::from_translation(DVec3::new(0.0, 0.0, -9.0 + k as f64)),
+            material: Material::default(),
+        });
+    }
+    ten.camera.far = 30.0;
+    let one = Scene::with_object(Object::new(uv_sphere(48, 24).unwrap()));
+    let big = |scene: &Scene, skips| {
+        let mut r = Renderer::new();
+        let opts = RenderOptions {
+            skips,
+            threads: 2,
+            ..RenderOptions::new(640, 480, Shading::Phong)
+        };
+        (r.render(scene, &opts).unwrap(), r.stats())
+    };
+    let size = |skips| {
+        let (img, stats) = big(&ten, skips);
+        (img, stats, big(&one, skips).1)
+    };
+    let (img, on, single) = size(Skips::ALL);
+    assert_eq!(on.objects_hidden, 9, "{on:?}");
+    assert_eq!(on.triangles_setup, single.triangles_setup);
+    let (img_off, off, _) = size(Skips {
+        hidden_objects: false,
+        ..Skips::ALL
+    });
+    assert_eq!(off.objects_hidden, 0);
+    assert!(off.triangles_setup > 5 * on.triangles_setup, "{off:?}");
+    assert!(img == img_off);
+    // Near the silhouette, the test keeps every sphere that shows a pixel
+    // (the image equality above shows that) and still drops some.
+    let (img, peek) = big(&peeking(), Skips::ALL);
+    assert!(
+        (2..8).contains(&peek.objects_hidden),
+        "{} of 14 hidden!",
+        peek.objects_hidden
+    );
+    let (img_off, _) = big(
+        &peeking(),
+        Skips {
+            hidden_objects: false,
+            ..Skips::ALL
+        },
+    );
+    assert!(img == img_off);
 }

@@ -172,9 +172,10 @@ fn bench(a: BenchArgs) -> Result<()> {
         "{{\"frame_ms_median\":{median:.4},\"frame_ms_min\":{:.4},\"frames\":{n},\"triangles\":{triangles},\"width\":{},\"height\":{},\"shading\":\"{}\",\"threads\":{threads}}}",
         times[0], built.width, built.height, a.shading
     );
+    let stats = renderer.stats();
     eprintln!(
-        "{}: {triangles} triangles at {}x{}, {} thread(s): median {median:.2} ms, min {:.2} ms over {n} frames ({} pixels shaded)",
-        a.shading, built.width, built.height, threads, times[0], renderer.stats().pixels_shaded
+        "{}: {triangles} triangles at {}x{}, {} thread(s): median {median:.2} ms, min {:.2} ms over {n} frames ({} triangles set up, {} pixels shaded, {} objects hidden)",
+        a.shading, built.width, built.height, threads, times[0], stats.triangles_setup, stats.pixels_shaded, stats.objects_hidden
     );
     Ok(())
 }

@@ -19,6 +19,49 @@ pub(crate) fn thread_count(requested: usize) -> usize {
     }
 }
 
+/// Calls `work(item, scratch)` for every item, on up to `threads` threads
+/// taking items in order from one queue, each thread with its own scratch
+/// (made by `make` where `scratch` has too few).
+pub(crate) fn for_each_with<T: Send, S: Send>(
+    items: Vec<T>,
+    threads: usize,
+    scratch: &mut Vec<S>,
+    make: impl Fn() -> S,
+    work: impl Fn(T, &mut S) + Sync,
+) {
+    let threads = threads.clamp(1, items.len().max(1));
+    while scratch.len() < threads {
+        scratch.push(make());
+    }
+    if threads == 1 {
+        for item in items {
+            work(item, &mut scratch[0]);
+        }
+        return;
+    }
+    let queue = Mutex::new(items.into_iter());
+    let next = || queue.lock().unwrap_or_else(|e| e.into_inner()).next();
+    std::thread::scope(|s| {
+        let (mine, others) = scratch.split_at_mut(1);
+        for sc in others.iter_mut().take(threads - 1) {
+            let (next, work) = (&next, &work);
+            s.spawn(move || {
+                while let Some(item) = next() {
+                    work(item, sc);
+                }
+            });
+        }
+        while let Some(item) = next() {
+            work(item, &mut mine[0]);
+        }
+    });
+}
+
+/// Runs `work` on every item, on up to `threads` threads.
+pub(crate) fn parallel<T: Send>(threads: usize, items: Vec<T>, work: impl Fn(T) + Sync) {
+    for_each_with(items, threads, &mut Vec::new(), || (), |item, _| work(item));
+}
+
 /// Calls `work(band, rows, scratch)` for every band of an RGBA8 image of
 /// `width` pixels, on up to `threads` threads, each with its own scratch.
 pub(crate) fn for_each_band<S: Send>(
@@ -29,32 +72,9 @@ pub(crate) fn for_each_band<S: Send>(
     make: impl Fn() -> S,
     work: impl Fn(usize, &mut [u8], &mut S) + Sync,
 ) {
-    let band_bytes = BAND_ROWS * width * 4;
-    let bands = rgba.len().div_ceil(band_bytes.max(1));
-    let threads = threads.clamp(1, bands.max(1));
-    while scratch.len() < threads {
-        scratch.push(make());
-    }
-    if threads == 1 {
-        for (b, rows) in rgba.chunks_mut(band_bytes).enumerate() {
-            work(b, rows, &mut scratch[0]);
-        }
-        return;
-    }
-    let queue = Mutex::new(rgba.chunks_mut(band_bytes).enumerate());
-    let next = || queue.lock().unwrap_or_else(|e| e.into_inner()).next();
-    std::thread::scope(|s| {
-        let (mine, others) = scratch.split_at_mut(1);
-        for sc in others.iter_mut().take(threads - 1) {
-            let (next, work) = (&next, &work);
-            s.spawn(move || {
-                while let Some((b, rows)) = next() {
-                    work(b, rows, sc);
-                }
-            });
-        }
-        while let Some((b, rows)) = next() {
-            work(b, rows, &mut mine[0]);
-        }
+    let band_bytes = (BAND_ROWS * width * 4).max(1);
+    let bands = rgba.chunks_mut(band_bytes).enumerate().collect();
+    for_each_with(bands, threads, scratch, make, |(b, rows), s| {
+        work(b, rows, s)
     });
 }

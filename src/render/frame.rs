@@ -8,8 +8,9 @@
 
 use glam::{I64Vec2, Vec3};
 
-use super::bands::{for_each_band, BAND_ROWS};
+use super::bands::{for_each_with, parallel, BAND_ROWS};
 use super::modes::{fragment_dyn, Mode, ObjectUniforms, Varyings};
+use super::occlusion::{DepthBound, Lens, BLOCK as OCCLUSION_BLOCK, CELL, Z_SLACK};
 use super::{Cull, RenderOptions};
 use crate::raster::clip::{ClipResult, Clipper, Vert, MAX_VARYINGS};
 use crate::raster::setup::{EdgePlanes, Setup, Winding};
@@ -50,8 +51,11 @@ struct Tri {
     zy: f32,
     x0: f32,
     y0: f32,
-    /// The smallest vertex depth: no pixel of the triangle is nearer.
+    /// The smallest vertex depth, at least 0. No pixel depth of the
+    /// triangle is below `zmin − Z_SLACK`: the plane's rounding is bounded
+    /// by that, or else (`steep`) pixel depths are clamped to `zmin`.
     zmin: f32,
+    steep: bool,
     object: u32,
     /// Index into the face normals (flat mode only).
     face: u32,
@@ -70,20 +74,37 @@ pub(crate) struct Scratch {
 /// The empty key: depth 1.0 (the far plane; the test is strict) and id 0.
 const CLEAR_KEY: u64 = (0x3f80_0000u64) << 32;
 
-/// The key of a fragment. Depth is clamped at 0 so that its bits order
-/// like its value (rounding can put a near-plane fragment a hair below 0).
+/// The key of a fragment of triangle `tri`. Depth is clamped at 0 so
+/// that its bits order like its value (rounding can put a near-plane
+/// fragment a hair below 0), and at the triangle's `zmin` if `CLAMP`.
+/// (Only steep triangles take the clamp: a variable bound costs the
+/// raster loops a fifth more instructions than the constant 0.)
 #[inline(always)]
-fn key(z: f32, id: u32) -> u64 {
-    ((z.max(0.0).to_bits() as u64) << 32) | id as u64
+fn key<const CLAMP: bool>(z: f32, tri: &Tri, id: u32) -> u64 {
+    let z = if CLAMP { z.max(tri.zmin) } else { z.max(0.0) };
+    ((z.to_bits() as u64) << 32) | id as u64
 }
 
-/// Columns per block of the occlusion bound.
-const OCCLUSION_BLOCK: usize = 8;
+/// The farthest depth of each block of [`OCCLUSION_BLOCK`] columns of a
+/// band's `nrows` rows of `w` keys, into `far`.
+fn block_far(keys: &[u64], nrows: usize, w: usize, far: &mut [f32]) {
+    // Depths are at least 0, so their bits order like them: the farthest
+    // per column first (a vertical pass that vectorizes), then per block.
+    let mut column = vec![0u32; w];
+    for row in keys[..nrows * w].chunks_exact(w) {
+        for (c, &k) in column.iter_mut().zip(row) {
+            *c = (*c).max((k >> 32) as u32);
+        }
+    }
+    for (f, block) in far.iter_mut().zip(column.chunks(OCCLUSION_BLOCK)) {
+        *f = f32::from_bits(block.iter().copied().fold(0, u32::max));
+    }
+}
 
 /// Input triangles per setup chunk. Chunks are fixed by triangle index, not
 /// by thread, so the triangle order (which breaks depth ties) and the image
 /// do not depend on the thread count.
-const CHUNK: usize = 8192;
+const CHUNK: usize = 4096;
 
 /// The set-up triangles of one chunk of input triangles, binned per band.
 /// Triangle `k` of chunk `c` has the id `c·CHUNK + k` in the visibility
@@ -153,17 +174,28 @@ impl Chunk {
         let zx = (d1.2 * d2.1 - d2.2 * d1.1) / det;
         let zy = (d2.2 * d1.0 - d1.2 * d2.0) / det;
         let id = base + self.tris.len() as u32;
+        let (zx, zy) = (zx as f32, zy as f32);
+        let zmin = s[0].z.min(s[1].z).min(s[2].z).max(0.0);
+        // Bound on the rounding of the depth plane at a pixel of the box
+        // (coefficients and evaluation, a few ulps of its largest terms).
+        let [bx0, by0, bx1, by1] = setup.bbox;
+        let spread = (p[0].2 as f32).abs()
+            + zx.abs() * (bx1 - bx0 + 2) as f32
+            + zy.abs() * (by1 - by0 + 2) as f32;
+        // NaN (a degenerate plane) counts as steep.
+        let steep = (4e-7 * spread).partial_cmp(&Z_SLACK) != Some(std::cmp::Ordering::Less);
         let tri = Tri {
             bbox: setup.bbox,
             planes: setup.planes(),
             v,
             inv_w: s.map(|q| q.inv_w),
             z0: p[0].2 as f32,
-            zx: zx as f32,
-            zy: zy as f32,
+            zx,
+            zy,
             x0: p[0].0 as f32,
             y0: p[0].1 as f32,
-            zmin: s[0].z.min(s[1].z).min(s[2].z),
+            zmin,
+            steep,
             object,
             face,
         };
@@ -197,6 +229,9 @@ pub(crate) struct FrameBuffers {
     screen: Vec<Screen>,
     chunks: Vec<Chunk>,
     scratch: Vec<Scratch>,
+    /// Per band, the nearest object's depth keys from the hidden-object
+    /// pass (`BAND_ROWS·width + LANES` each), which the bands start from.
+    drawn: Vec<u64>,
 }
 
 /// Statistics of the last frame, for tests and benchmarks.
@@ -209,6 +244,9 @@ pub struct FrameStats {
     /// Pixels shaded: covered and visible, or with deferred shading off,
     /// every fragment that passed the depth test.
     pub pixels_shaded: usize,
+    /// Objects skipped whole, behind the nearest one
+    /// ([`Skips::hidden_objects`](super::Skips::hidden_objects)).
+    pub objects_hidden: usize,
 }
 
 struct Ctx<'a> {
@@ -228,6 +266,9 @@ struct Ctx<'a> {
     background: [u8; 4],
     srgb: Encoder,
     skips: super::Skips,
+    /// Per chunk: already in the keys of bands that start from
+    /// [`FrameBuffers::drawn`].
+    predrawn: &'a [bool],
 }
 
 impl Ctx<'_> {
@@ -293,26 +334,114 @@ fn face_normal(verts: &[Vert], v: [u32; 3], mirrored: bool) -> Vec3 {
     }
 }
 
-/// Runs `work` on every item, on up to `threads` threads.
-fn parallel<T: Send>(threads: usize, items: Vec<T>, work: impl Fn(T) + Sync) {
-    if threads <= 1 || items.len() <= 1 {
-        items.into_iter().for_each(work);
-        return;
-    }
-    let queue = std::sync::Mutex::new(items.into_iter());
-    let next = || queue.lock().unwrap_or_else(|e| e.into_inner()).next();
-    std::thread::scope(|s| {
-        for _ in 1..threads {
-            s.spawn(|| {
-                while let Some(item) = next() {
-                    work(item);
+/// What the vertex and triangle stages need of a frame.
+struct Stage<'a> {
+    scene: &'a Scene,
+    objects: &'a [ObjectUniforms],
+    lighting: &'a Lighting,
+    clipper: &'a Clipper,
+    /// Setup chunks: (object, first triangle, count), in scene order.
+    jobs: &'a [(usize, usize, usize)],
+    threads: usize,
+    size: (u32, u32),
+}
+
+impl Stage<'_> {
+    /// Vertex and triangle stages of the objects with `todo[object]` set:
+    /// their vertices are appended (their first index into `bases`), their
+    /// triangles set up and binned into their chunks. Triangles that need
+    /// clipping are only listed in their chunks.
+    fn run<M: Mode>(&self, buf: &mut FrameBuffers, todo: &[bool], bases: &mut [u32]) {
+        let (scene, objects) = (self.scene, self.objects);
+        let (wf, hf) = (self.size.0 as f32, self.size.1 as f32);
+        // Vertex stage: once per vertex, in parallel slices.
+        let start = buf.verts.len();
+        let mut total = start;
+        for (oi, o) in scene.objects.iter().enumerate() {
+            if todo[oi] {
+                bases[oi] = total as u32;
+                total += o.mesh.positions().len();
+            }
+        }
+        buf.verts.resize(total, Vert::default());
+        buf.screen.resize(total, Screen::default());
+        const VCHUNK: usize = 2048;
+        let mut jobs = Vec::new();
+        let (mut vrest, mut srest) = (&mut buf.verts[start..], &mut buf.screen[start..]);
+        for (oi, o) in scene.objects.iter().enumerate() {
+            if !todo[oi] {
+                continue;
+            }
+            let n = o.mesh.positions().len();
+            let mut first = 0;
+            while first < n {
+                let len = VCHUNK.min(n - first);
+                let (v, vr) = vrest.split_at_mut(len);
+                let (s, sr) = srest.split_at_mut(len);
+                (vrest, srest) = (vr, sr);
+                jobs.push((oi, first, v, s));
+                first += len;
+            }
+        }
+        let (lighting, clipper) = (self.lighting, self.clipper);
+        parallel(self.threads, jobs, |(oi, first, v, s)| {
+            let (o, u) = (&scene.objects[oi], &objects[oi]);
+            let (pos, nrm) = (o.mesh.positions(), o.mesh.normals());
+            for (k, (vert, sc)) in v.iter_mut().zip(s.iter_mut()).enumerate() {
+                let (p, n) = (pos[first + k], nrm[first + k]);
+                let world = u.model.transform_point3(p.as_dvec3()).as_vec3();
+                let normal = if M::NEEDS_NORMAL {
+                    (u.normal_matrix * n).normalize_or(Vec3::Z)
+                } else {
+                    Vec3::ZERO
+                };
+                let clip = u.mvp * p.extend(1.0);
+                *vert = Vert {
+                    clip,
+                    var: M::vertex(lighting, u, world, normal, p),
+                };
+                *sc = screen_of(clip, clipper.inside(clip), wf, hf);
+            }
+        });
+
+        // Triangle stage, in fixed chunks: reject, set up, bin.
+        let (verts, screen) = (&buf.verts[..], &buf.screen[..]);
+        let work: Vec<_> = self
+            .jobs
+            .iter()
+            .copied()
+            .zip(buf.chunks.iter_mut())
+            .enumerate()
+            .filter(|(_, ((oi, _, _), _))| todo[*oi])
+            .collect();
+        let bases = &*bases;
+        parallel(self.threads, work, |(ci, ((oi, first, count), chunk))| {
+            let (o, u) = (&scene.objects[oi], &objects[oi]);
+            let base = bases[oi];
+            let at = Placement {
+                base: (ci * CHUNK) as u32,
+                object: oi as u32,
+                mirrored: u.mirrored,
+                cull: u.cull(),
+                size: self.size,
+            };
+            for (k, t) in o.mesh.triangles()[first..first + count].iter().enumerate() {
+                let v = t.map(|i| i + base);
+                let s = v.map(|i| screen[i as usize]);
+                if s.iter().any(|q| q.needs_clip) {
+                    chunk.to_clip.push((oi as u32, (first + k) as u32));
+                    continue;
                 }
-            });
-        }
-        while let Some(item) = next() {
-            work(item);
-        }
-    });
+                let face = if M::NEEDS_FACE {
+                    chunk.faces.push(face_normal(verts, v, u.mirrored));
+                    chunk.faces.len() as u32 - 1
+                } else {
+                    0
+                };
+                chunk.push(&at, s, v, face);
+            }
+        });
+    }
 }
 
 /// Renders one frame with mode `M` into `rgba` (already sized).
@@ -334,65 +463,12 @@ pub(crate) fn draw<M: Mode>(
     let lighting = Lighting::new(scene);
     let clipper = Clipper::new(width, height);
     let threads = super::bands::thread_count(opts.threads);
-
-    // Vertex stage: once per vertex, in parallel slices.
-    let mut bases = Vec::with_capacity(objects.len());
-    let mut total = 0usize;
-    for (o, u) in scene.objects.iter().zip(&objects) {
-        bases.push(total as u32);
-        if u.visible {
-            total += o.mesh.positions().len();
-        }
-    }
-    buf.verts.clear();
-    buf.verts.resize(total, Vert::default());
-    buf.screen.clear();
-    buf.screen.resize(total, Screen::default());
-    {
-        const VCHUNK: usize = 4096;
-        let mut jobs = Vec::new();
-        let (mut vrest, mut srest) = (&mut buf.verts[..], &mut buf.screen[..]);
-        for (oi, (o, u)) in scene.objects.iter().zip(&objects).enumerate() {
-            if !u.visible {
-                continue;
-            }
-            let n = o.mesh.positions().len();
-            let mut start = 0;
-            while start < n {
-                let len = VCHUNK.min(n - start);
-                let (v, vr) = vrest.split_at_mut(len);
-                let (s, sr) = srest.split_at_mut(len);
-                (vrest, srest) = (vr, sr);
-                jobs.push((oi, start, v, s));
-                start += len;
-            }
-        }
-        parallel(threads, jobs, |(oi, start, v, s)| {
-            let (o, u) = (&scene.objects[oi], &objects[oi]);
-            let (pos, nrm) = (o.mesh.positions(), o.mesh.normals());
-            for (k, (vert, sc)) in v.iter_mut().zip(s.iter_mut()).enumerate() {
-                let (p, n) = (pos[start + k], nrm[start + k]);
-                let world = u.model.transform_point3(p.as_dvec3()).as_vec3();
-                let normal = if M::NEEDS_NORMAL {
-                    (u.normal_matrix * n).normalize_or(Vec3::Z)
-                } else {
-                    Vec3::ZERO
-                };
-                let clip = u.mvp * p.extend(1.0);
-                *vert = Vert {
-                    clip,
-                    var: M::vertex(&lighting, u, world, normal, p),
-                };
-                *sc = screen_of(clip, clipper.inside(clip), wf, hf);
-            }
-        });
-    }
-
-    // Triangle stage, in fixed chunks: reject, set up, bin; triangles that
-    // need clipping are collected and done after, in order.
     let bands = (height as usize).div_ceil(BAND_ROWS);
+
+    // Setup chunks, fixed by scene order whatever is skipped, so that
+    // triangle ids (which break depth ties) keep their order.
     let mut triangles_in = 0;
-    let mut jobs: Vec<(usize, usize, usize)> = Vec::new(); // (object, first, count)
+    let mut jobs: Vec<(usize, usize, usize)> = Vec::new();
     for (oi, o) in scene.objects.iter().enumerate() {
         let n = o.mesh.triangles().len();
         triangles_in += n;
@@ -414,42 +490,126 @@ pub(crate) fn draw<M: Mode>(
     for c in &mut buf.chunks {
         c.reset(bands);
     }
-    {
-        let (verts, screen) = (&buf.verts[..], &buf.screen[..]);
-        let work: Vec<_> = jobs
-            .iter()
-            .copied()
-            .zip(buf.chunks.iter_mut())
-            .enumerate()
-            .collect();
-        parallel(threads, work, |(ci, ((oi, first, count), chunk))| {
-            let (o, u) = (&scene.objects[oi], &objects[oi]);
-            let base = bases[oi];
-            let cull = if u.cull_back { Cull::Back } else { Cull::None };
-            let at = Placement {
-                base: (ci * CHUNK) as u32,
-                object: oi as u32,
-                mirrored: u.mirrored,
-                cull,
-                size: (width, height),
-            };
-            for (k, t) in o.mesh.triangles()[first..first + count].iter().enumerate() {
-                let v = t.map(|i| i + base);
-                let s = v.map(|i| screen[i as usize]);
-                if s.iter().any(|q| q.needs_clip) {
-                    chunk.to_clip.push((oi as u32, (first + k) as u32));
-                    continue;
-                }
-                let face = if M::NEEDS_FACE {
-                    chunk.faces.push(face_normal(verts, v, u.mirrored));
-                    chunk.faces.len() as u32 - 1
-                } else {
-                    0
-                };
-                chunk.push(&at, s, v, face);
-            }
-        });
+    buf.verts.clear();
+    buf.screen.clear();
+
+    // Drawing order: objects nearest first where occlusion culling can use
+    // it (the view depth of their bounding-sphere centres).
+    let mut objs: Vec<usize> = (0..objects.len())
+        .filter(|&oi| objects[oi].visible)
+        .collect();
+    let f = cam.basis().2;
+    let depth = |oi: usize| (objects[oi].bounds.0 - cam.eye).dot(f);
+    let nearest = objs
+        .iter()
+        .copied()
+        .min_by(|&a, &b| depth(a).total_cmp(&depth(b)));
+    if opts.skips.occlusion {
+        objs.sort_by(|&a, &b| depth(a).total_cmp(&depth(b)));
     }
+
+    let stage = Stage {
+        scene,
+        objects: &objects,
+        lighting: &lighting,
+        clipper: &clipper,
+        jobs: &jobs,
+        threads,
+        size: (width, height),
+    };
+    let make = || Scratch {
+        keys: vec![0; BAND_ROWS * width as usize + LANES],
+        far: vec![0.0; (width as usize).div_ceil(OCCLUSION_BLOCK)],
+    };
+    let mut todo: Vec<bool> = objects.iter().map(|u| u.visible).collect();
+    let mut bases = vec![0u32; objects.len()];
+    let mut objects_hidden = 0;
+    let stride = BAND_ROWS * width as usize + LANES;
+    let mut predrawn_bands = vec![false; bands];
+    let mut predrawn = vec![false; nchunks];
+    let lens = Lens::new(cam, width, height);
+    let candidates: Vec<_> = if let (true, Some(front)) = (opts.skips.hidden_objects, nearest) {
+        // Objects that may lie wholly behind the nearest one, where it is.
+        let on_screen = |oi: usize| {
+            let u = &objects[oi];
+            let norm = u
+                .mvp
+                .to_cols_array()
+                .iter()
+                .map(|&x| x as f64 * x as f64)
+                .sum::<f64>();
+            lens.project(u.bounds, norm.sqrt(), u.extent)
+        };
+        let whole = [0, 0, width as i32 - 1, height as i32 - 1];
+        let front_rect = on_screen(front).map_or(whole, |p| p.rect);
+        objs.iter()
+            .filter(|&&oi| oi != front)
+            .filter_map(|&oi| on_screen(oi).map(|p| (oi, p)))
+            .filter(|(_, p)| {
+                let (r, f) = (p.rect, front_rect);
+                r[0].max(f[0]) <= r[2].min(f[2]) && r[1].max(f[1]) <= r[3].min(f[3])
+            })
+            .collect()
+    } else {
+        Vec::new()
+    };
+    if !candidates.is_empty() {
+        // Set up and rasterize the nearest object's depth, where the
+        // candidates are, into a coarse bound; drop the objects behind it.
+        let first = nearest.unwrap_or(0);
+        let only: Vec<bool> = (0..objects.len()).map(|oi| oi == first).collect();
+        stage.run::<M>(buf, &only, &mut bases);
+        todo[first] = false;
+        let mut wanted = vec![false; bands];
+        for (_, p) in &candidates {
+            for w in &mut wanted[p.rect[1] as usize / BAND_ROWS..=p.rect[3] as usize / BAND_ROWS] {
+                *w = true;
+            }
+        }
+        let order: Vec<usize> = (0..jobs.len()).filter(|&ci| jobs[ci].0 == first).collect();
+        let mut bound = DepthBound::new(width as usize, height as usize);
+        let cols = bound.cols();
+        buf.drawn.resize(bands * stride, CLEAR_KEY);
+        let ctx = Ctx {
+            chunks: &buf.chunks,
+            order: &order,
+            first_object_chunks: usize::MAX,
+            verts: &buf.verts,
+            objects: &objects,
+            lighting: &lighting,
+            width: width as usize,
+            height: height as usize,
+            background: [0; 4],
+            srgb: encoder(),
+            skips: opts.skips,
+            predrawn: &[],
+        };
+        let work: Vec<_> = bound
+            .bands_mut()
+            .zip(buf.drawn.chunks_mut(stride))
+            .enumerate()
+            .filter(|(b, _)| wanted[*b])
+            .collect();
+        parallel(threads, work, |(b, (far, keys))| {
+            depth_band(&ctx, b, keys, cols, far)
+        });
+        if opts.skips.deferred_shading {
+            // Forward shading must see every fragment drawn: there the
+            // bands draw the nearest object again.
+            predrawn_bands = wanted;
+            for (ci, job) in jobs.iter().enumerate() {
+                predrawn[ci] = job.0 == first;
+            }
+        }
+        for (oi, p) in &candidates {
+            if lens.hidden(p, &bound) {
+                todo[*oi] = false;
+                objects_hidden += 1;
+            }
+        }
+    }
+    stage.run::<M>(buf, &todo, &mut bases);
+
     // Clipping, serially, in triangle order, into the last chunk.
     let to_clip: Vec<(u32, u32)> = buf.chunks[..nchunks - 1]
         .iter()
@@ -459,7 +619,6 @@ pub(crate) fn draw<M: Mode>(
     let mut poly = [Vert::default(); 9];
     for (oi, ti) in to_clip {
         let (o, u) = (&scene.objects[oi as usize], &objects[oi as usize]);
-        let cull = if u.cull_back { Cull::Back } else { Cull::None };
         let v = o.mesh.triangles()[ti as usize].map(|i| i + bases[oi as usize]);
         let tri = v.map(|i| buf.verts[i as usize]);
         let ClipResult::Polygon(n) = clipper.clip([&tri[0], &tri[1], &tri[2]], &mut poly) else {
@@ -490,33 +649,20 @@ pub(crate) fn draw<M: Mode>(
                 base: clip_base,
                 object: oi,
                 mirrored: u.mirrored,
-                cull,
+                cull: u.cull(),
                 size: (width, height),
             };
             buf.chunks[last].push(&at, s, sub, face);
         }
     }
 
-    // Drawing order: objects nearest first where occlusion culling can use
-    // it (the view depth of their bounding-sphere centres), chunks of one
-    // object in order, the clipped triangles last.
-    let mut objs: Vec<usize> = (0..objects.len()).collect();
-    if opts.skips.occlusion {
-        let f = cam.basis().2;
-        let depth = |oi: usize| {
-            let o = &scene.objects[oi];
-            let c = o
-                .model
-                .transform_point3(o.mesh.bounding_sphere().0.as_dvec3());
-            (c - cam.eye).dot(f)
-        };
-        objs.sort_by(|&a, &b| depth(a).total_cmp(&depth(b)));
-    }
+    // Chunks of one object in order, objects in drawing order, the clipped
+    // triangles last.
     let mut order = Vec::with_capacity(nchunks);
     let mut first_object_chunks = 0;
     for (rank, &oi) in objs.iter().enumerate() {
         for (ci, job) in jobs.iter().enumerate() {
-            if job.0 == oi {
+            if job.0 == oi && !buf.chunks[ci].tris.is_empty() {
                 order.push(ci);
                 if rank == 0 {
                     first_object_chunks += 1;
@@ -548,48 +694,81 @@ pub(crate) fn draw<M: Mode>(
         ],
         srgb: encoder(),
         skips: opts.skips,
+        predrawn: &predrawn,
     };
     let shared_lobe = objects
         .first()
         .map(|o| o.lobe)
         .filter(|l| objects.iter().all(|o| o.lobe == *l));
     let shaded = std::sync::atomic::AtomicUsize::new(0);
-    let make = || Scratch {
-        keys: vec![0; BAND_ROWS * width as usize + LANES],
-        far: vec![0.0; (width as usize).div_ceil(OCCLUSION_BLOCK)],
-    };
-    let run = |b: usize, rows: &mut [u8], s: &mut Scratch| {
+    let run = |(b, (rows, pre)): (usize, (&mut [u8], Option<&mut [u64]>)), s: &mut Scratch| {
         let n = match shared_lobe {
-            Some(lobe::NONE) => band::<M, { lobe::NONE }>(&ctx, b, rows, s),
-            Some(lobe::PHONG) => band::<M, { lobe::PHONG }>(&ctx, b, rows, s),
-            Some(lobe::BLINN) => band::<M, { lobe::BLINN }>(&ctx, b, rows, s),
-            _ => band::<M, MIXED>(&ctx, b, rows, s),
+            Some(lobe::NONE) => band::<M, { lobe::NONE }>(&ctx, b, rows, pre, s),
+            Some(lobe::PHONG) => band::<M, { lobe::PHONG }>(&ctx, b, rows, pre, s),
+            Some(lobe::BLINN) => band::<M, { lobe::BLINN }>(&ctx, b, rows, pre, s),
+            _ => band::<M, MIXED>(&ctx, b, rows, pre, s),
         };
         shaded.fetch_add(n, std::sync::atomic::Ordering::Relaxed);
     };
-    for_each_band(rgba, width as usize, threads, &mut buf.scratch, make, run);
+    let pre: Vec<Option<&mut [u64]>> = if predrawn_bands.contains(&true) {
+        buf.drawn
+            .chunks_mut(stride)
+            .zip(&predrawn_bands)
+            .map(|(k, &p)| if p { Some(k) } else { None })
+            .collect()
+    } else {
+        (0..bands).map(|_| None).collect()
+    };
+    let mut work: Vec<_> = rgba
+        .chunks_mut(4 * BAND_ROWS * width as usize)
+        .zip(pre)
+        .enumerate()
+        .collect();
+    if threads > 1 {
+        // The busiest bands first (by binned triangles), so that no thread
+        // is left with a heavy band at the end. Bands own their pixels:
+        // the order does not change the image.
+        let load = |b: usize| -> usize { buf.chunks.iter().map(|c| c.bins[b].len()).sum() };
+        let loads: Vec<usize> = (0..work.len()).map(load).collect();
+        work.sort_by_key(|(b, _)| std::cmp::Reverse(loads[*b]));
+    }
+    for_each_with(work, threads, &mut buf.scratch, make, run);
     Ok(FrameStats {
         triangles_in,
         triangles_setup: buf.chunks.iter().map(|c| c.tris.len()).sum(),
         pixels_shaded: shaded.into_inner(),
+        objects_hidden,
     })
+}
+
+/// Whether to run the AVX2 builds: the CPU has AVX2 (and, in tests, the
+/// thread has not asked for the portable build).
+#[cfg(target_arch = "x86_64")]
+fn avx2() -> bool {
+    #[cfg(test)]
+    if tests::PORTABLE.with(|p| p.get()) {
+        return false;
+    }
+    std::arch::is_x86_feature_detected!("avx2")
 }
 
 /// Rasterizes and shades one band; returns the number of shaded pixels.
 /// Runs the AVX2 build of the same code where the CPU has it.
-fn band<M: Mode, const LOBE: u8>(ctx: &Ctx, b: usize, rows: &mut [u8], s: &mut Scratch) -> usize {
+/// `pre`, where given, holds the band's keys of the chunks marked
+/// `predrawn`.
+fn band<M: Mode, const LOBE: u8>(
+    ctx: &Ctx,
+    b: usize,
+    rows: &mut [u8],
+    pre: Option<&mut [u64]>,
+    s: &mut Scratch,
+) -> usize {
     #[cfg(target_arch = "x86_64")]
-    {
-        #[cfg(test)]
-        let portable = tests::PORTABLE.with(|p| p.get());
-        #[cfg(not(test))]
-        let portable = false;
-        if !portable && std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: the CPU supports AVX2, checked just above.
-            return unsafe { band_avx2::<M, LOBE>(ctx, b, rows, s) };
-        }
+    if avx2() {
+        // SAFETY: the CPU supports AVX2, checked just above.
+        return unsafe { band_avx2::<M, LOBE>(ctx, b, rows, pre, s) };
     }
-    band_body::<M, LOBE, false>(ctx, b, rows, s)
+    band_body::<M, LOBE, false>(ctx, b, rows, pre, s)
 }
 
 /// [`band_body`] compiled with AVX2, so the eight-lane shading becomes
@@ -600,9 +779,10 @@ unsafe fn band_avx2<M: Mode, const LOBE: u8>(
     ctx: &Ctx,
     b: usize,
     rows: &mut [u8],
+    pre: Option<&mut [u64]>,
     s: &mut Scratch,
 ) -> usize {
-    band_body::<M, LOBE, true>(ctx, b, rows, s)
+    band_body::<M, LOBE, true>(ctx, b, rows, pre, s)
 }
 
 #[inline(always)]
@@ -610,6 +790,7 @@ fn band_body<M: Mode, const LOBE: u8, const AVX2: bool>(
     ctx: &Ctx,
     b: usize,
     rows: &mut [u8],
+    pre: Option<&mut [u64]>,
     s: &mut Scratch,
 ) -> usize {
     let w = ctx.width;
@@ -626,8 +807,15 @@ fn band_body<M: Mode, const LOBE: u8, const AVX2: bool>(
         s.far.resize(blocks, 0.0);
     }
     // A group of eight may start at the last pixel: pad by eight.
-    let keys = &mut s.keys[..nrows * w + LANES];
-    keys.fill(CLEAR_KEY);
+    let predrawn = pre.is_some();
+    let keys = match pre {
+        Some(k) => &mut k[..nrows * w + LANES],
+        None => {
+            let k = &mut s.keys[..nrows * w + LANES];
+            k.fill(CLEAR_KEY);
+            k
+        }
+    };
     let (y0, y1) = (y_start as i32, (y_start + nrows) as i32 - 1);
     debug_assert!(y_start + nrows <= ctx.height);
     let deferred = ctx.skips.deferred_shading;
@@ -640,71 +828,51 @@ fn band_body<M: Mode, const LOBE: u8, const AVX2: bool>(
         if n == ctx.first_object_chunks {
             // The nearest object is drawn: bound each block's depth, so
             // triangles wholly behind it are skipped below.
-            for (blk, far) in s.far[..blocks].iter_mut().enumerate() {
-                let (c0, c1) = (blk * OCCLUSION_BLOCK, ((blk + 1) * OCCLUSION_BLOCK).min(w));
-                *far = (0..nrows)
-                    .flat_map(|r| keys[r * w + c0..r * w + c1].iter())
-                    .map(|k| f32::from_bits((k >> 32) as u32))
-                    .fold(0.0, f32::max);
-            }
+            block_far(keys, nrows, w, &mut s.far[..blocks]);
             bounded = true;
+        }
+        if predrawn && ctx.predrawn[ci] {
+            continue;
         }
         for &t in &ctx.chunks[ci].bins[b] {
             let tri = ctx.tri(t);
             if bounded {
                 // Hidden if every pixel it could cover is already nearer than
-                // its nearest vertex (with a margin for plane rounding).
+                // its nearest vertex (less the plane's rounding).
                 let (b0, b1) = (
                     tri.bbox[0] as usize / OCCLUSION_BLOCK,
                     tri.bbox[2] as usize / OCCLUSION_BLOCK,
                 );
-                if s.far[b0..=b1].iter().all(|&f| f < tri.zmin - 1e-6) {
+                if s.far[b0..=b1].iter().all(|&f| f < tri.zmin - Z_SLACK) {
                     continue;
                 }
             }
-            if deferred && tri.bbox[2] - tri.bbox[0] < SMALL {
-                // Most small triangles are at most four pixels wide.
-                if tri.bbox[2] - tri.bbox[0] < 4 {
-                    raster_small::<4>(tri, t, y0, y1, w, keys);
+            if deferred {
+                if tri.steep {
+                    raster_depth::<true>(tri, t, y0, y1, w, keys);
                 } else {
-                    raster_small::<LANES>(tri, t, y0, y1, w, keys);
+                    raster_depth::<false>(tri, t, y0, y1, w, keys);
                 }
                 continue;
             }
             tri.planes.for_each_span(tri.bbox, y0, y1, |y, xa, xb| {
                 let row = (y - y0) as usize * w;
                 let zr = tri.z0 + tri.zy * (y as f32 + 0.5 - tri.y0);
-                if deferred {
-                    // The same depth as below, eight pixels at a time.
-                    let span = &mut keys[row + xa as usize..=row + xb as usize];
-                    let mut groups = span.chunks_exact_mut(LANES);
-                    let mut x = xa;
-                    for g in &mut groups {
-                        let z = LANE_F32.map(|l| zr + tri.zx * ((x as f32 + l) + 0.5 - tri.x0));
-                        for (slot, z) in g.iter_mut().zip(z) {
-                            *slot = (*slot).min(key(z, t));
-                        }
-                        x += LANES as i32;
-                    }
-                    for slot in groups.into_remainder() {
-                        let z = zr + tri.zx * (x as f32 + 0.5 - tri.x0);
-                        *slot = (*slot).min(key(z, t));
-                        x += 1;
-                    }
-                    return;
-                }
                 for x in xa..=xb {
+                    // The depth of `raster_depth`, one pixel at a time.
                     let z = zr + tri.zx * (x as f32 + 0.5 - tri.x0);
                     let i = row + x as usize;
-                    let k = key(z, t);
+                    let k = if tri.steep {
+                        key::<true>(z, tri, t)
+                    } else {
+                        key::<false>(z, tri, t)
+                    };
                     if k < keys[i] {
                         keys[i] = k;
-                        if !deferred {
-                            // Forward shading: every fragment that passes, as drawn.
-                            forward_shaded += 1;
-                            let c = shade_one::<M, LOBE>(ctx, t, tri, x, y);
-                            rows[4 * i..4 * i + 4].copy_from_slice(&c);
-                        }
+                        // Forward shading: every fragment that passes, as drawn.
+                        forward_shaded += 1;
+                        let c = shade_one::<M, LOBE>(ctx, t, tri, x, y);
+                        rows[4 * i..4 * i + 4].copy_from_slice(&c);
                     }
                 }
             });
@@ -720,6 +888,90 @@ fn band_body<M: Mode, const LOBE: u8, const AVX2: bool>(
         return unsafe { shade_rows_avx2::<M, LOBE>(ctx, keys, rows, y0) };
     }
     shade_rows::<M, LOBE, false>(ctx, keys, rows, y0)
+}
+
+/// The depth keys of one triangle in rows `y0..=y1` of a band.
+#[inline(always)]
+fn raster_depth<const CLAMP: bool>(
+    tri: &Tri,
+    t: u32,
+    y0: i32,
+    y1: i32,
+    w: usize,
+    keys: &mut [u64],
+) {
+    if tri.bbox[2] - tri.bbox[0] < SMALL {
+        // Most small triangles are at most four pixels wide.
+        if tri.bbox[2] - tri.bbox[0] < 4 {
+            raster_small::<4, CLAMP>(tri, t, y0, y1, w, keys);
+        } else {
+            raster_small::<LANES, CLAMP>(tri, t, y0, y1, w, keys);
+        }
+        return;
+    }
+    tri.planes.for_each_span(tri.bbox, y0, y1, |y, xa, xb| {
+        let row = (y - y0) as usize * w;
+        let zr = tri.z0 + tri.zy * (y as f32 + 0.5 - tri.y0);
+        let span = &mut keys[row + xa as usize..=row + xb as usize];
+        let mut groups = span.chunks_exact_mut(LANES);
+        let mut x = xa;
+        for g in &mut groups {
+            let z = LANE_F32.map(|l| zr + tri.zx * ((x as f32 + l) + 0.5 - tri.x0));
+            for (slot, z) in g.iter_mut().zip(z) {
+                *slot = (*slot).min(key::<CLAMP>(z, tri, t));
+            }
+            x += LANES as i32;
+        }
+        for slot in groups.into_remainder() {
+            let z = zr + tri.zx * (x as f32 + 0.5 - tri.x0);
+            *slot = (*slot).min(key::<CLAMP>(z, tri, t));
+            x += 1;
+        }
+    });
+}
+
+/// The nearest object's depth in band `b`, reduced to the farthest depth
+/// per cell into `far`, `cols` cells per row of cells (for
+/// [`Skips::hidden_objects`](super::Skips)).
+fn depth_band(ctx: &Ctx, b: usize, keys: &mut [u64], cols: usize, far: &mut [f32]) {
+    #[cfg(target_arch = "x86_64")]
+    if avx2() {
+        // SAFETY: the CPU supports AVX2, checked just above.
+        return unsafe { depth_band_avx2(ctx, b, keys, cols, far) };
+    }
+    depth_band_body(ctx, b, keys, cols, far)
+}
+
+/// [`depth_band_body`] compiled with AVX2 (exact integer and depth
+/// arithmetic either way).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn depth_band_avx2(ctx: &Ctx, b: usize, keys: &mut [u64], cols: usize, far: &mut [f32]) {
+    depth_band_body(ctx, b, keys, cols, far)
+}
+
+#[inline(always)]
+fn depth_band_body(ctx: &Ctx, b: usize, keys: &mut [u64], cols: usize, far: &mut [f32]) {
+    let w = ctx.width;
+    let y_start = b * BAND_ROWS;
+    let nrows = BAND_ROWS.min(ctx.height - y_start);
+    let keys = &mut keys[..nrows * w + LANES];
+    keys.fill(CLEAR_KEY);
+    let (y0, y1) = (y_start as i32, (y_start + nrows) as i32 - 1);
+    for &ci in ctx.order {
+        for &t in &ctx.chunks[ci].bins[b] {
+            let tri = ctx.tri(t);
+            if tri.steep {
+                raster_depth::<true>(tri, t, y0, y1, w, keys);
+            } else {
+                raster_depth::<false>(tri, t, y0, y1, w, keys);
+            }
+        }
+    }
+    // Cells of CELL rows: the band's rows of cells, one after another.
+    for (r, cells) in (0..nrows).step_by(CELL).zip(far.chunks_exact_mut(cols)) {
+        block_far(&keys[r * w..], (nrows - r).min(CELL), w, cells);
+    }
 }
 
 /// [`shade_rows`] compiled with AVX2, apart from the rasterization (two
@@ -790,7 +1042,14 @@ const SMALL: i32 = 16;
 /// 2⁵⁰), with the fill rule's bias, so exactly the pixels of
 /// [`Setup::span`] pass.
 #[inline(always)]
-fn raster_small<const N: usize>(tri: &Tri, t: u32, y0: i32, y1: i32, w: usize, keys: &mut [u64]) {
+fn raster_small<const N: usize, const CLAMP: bool>(
+    tri: &Tri,
+    t: u32,
+    y0: i32,
+    y1: i32,
+    w: usize,
+    keys: &mut [u64],
+) {
     let [bx0, by0, bx1, by1] = tri.bbox;
     let bias = tri.planes.bias;
     for y in y0.max(by0)..=y1.min(by1) {
@@ -812,7 +1071,7 @@ fn raster_small<const N: usize>(tri: &Tri, t: u32, y0: i32, y1: i32, w: usize, k
             let at = row + x as usize;
             let slots = &mut keys[at..at + N];
             for ((slot, z), inside) in slots.iter_mut().zip(z).zip(inside) {
-                let k = (*slot).min(key(z, t));
+                let k = (*slot).min(key::<CLAMP>(z, tri, t));
                 *slot = if inside { k } else { *slot };
             }
             x += N as i32;

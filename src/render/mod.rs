@@ -4,6 +4,7 @@
 mod bands;
 mod frame;
 mod modes;
+mod occlusion;
 mod reference;
 
 use std::fmt;
@@ -107,6 +108,10 @@ pub struct Skips {
     /// Draw the nearest object first and skip, band by band, triangles
     /// that lie wholly behind what it drew.
     pub occlusion: bool,
+    /// Skip all vertex and triangle work of objects whose bounding sphere
+    /// lies wholly behind what the nearest object drew (its depth is
+    /// rasterized first into a coarse bound).
+    pub hidden_objects: bool,
     /// Skip the specular power for eight pixels at once where all of them
     /// are so far from the highlight that it is exactly 0.
     pub dark_specular: bool,
@@ -121,6 +126,7 @@ impl Skips {
         specialize_materials: true,
         empty_bands: true,
         occlusion: true,
+        hidden_objects: true,
         dark_specular: true,
     };
     /// Every skip off: the plain pipeline, for measurement and tests.
@@ -131,6 +137,7 @@ impl Skips {
         specialize_materials: false,
         empty_bands: false,
         occlusion: false,
+        hidden_objects: false,
         dark_specular: false,
     };
 }

@@ -26,8 +26,26 @@ pub(crate) struct ObjectUniforms {
     pub surface: Option<Surface>,
     /// Whether any of the object can be in view (bounding sphere test).
     pub visible: bool,
+    /// World bounding sphere (centre, radius).
+    pub bounds: (glam::DVec3, f64),
+    /// Radius about the object-space origin holding every vertex.
+    pub extent: f64,
     /// Whether its back faces are culled (asked for, or provably hidden).
     pub cull_back: bool,
+}
+
+/// An upper bound on how much `m` can lengthen a vector (its spectral
+/// norm): the square root of the largest Gershgorin row sum of `mᵀm`,
+/// exact for rotations and scales along the axes, with a hair to spare
+/// for rounding.
+pub(crate) fn stretch(m: glam::DMat3) -> f64 {
+    let g = m.transpose() * m;
+    let rows = [g.row(0), g.row(1), g.row(2)];
+    let bound = rows
+        .iter()
+        .map(|r| r.abs().element_sum())
+        .fold(0.0, f64::max);
+    bound.sqrt() * (1.0 + 1e-12)
 }
 
 /// The six frustum planes of a view-projection matrix, in world space,
@@ -46,6 +64,15 @@ pub(crate) fn frustum_planes(vp: glam::DMat4) -> [glam::DVec4; 6] {
 }
 
 impl ObjectUniforms {
+    /// The object's back-face culling.
+    pub fn cull(&self) -> crate::Cull {
+        if self.cull_back {
+            crate::Cull::Back
+        } else {
+            crate::Cull::None
+        }
+    }
+
     pub fn new(
         o: &Object,
         view_proj: glam::DMat4,
@@ -58,14 +85,10 @@ impl ObjectUniforms {
             SurfaceParams::new(&o.material).without_spec_cutoff()
         };
         let nm = o.normal_matrix()?;
-        // World bounding sphere: the Frobenius norm bounds the stretch.
+        // World bounding sphere.
         let (c, r) = o.mesh.bounding_sphere();
         let centre = o.model.transform_point3(c.as_dvec3());
-        let m = o.model.matrix3;
-        let stretch =
-            (m.x_axis.length_squared() + m.y_axis.length_squared() + m.z_axis.length_squared())
-                .sqrt();
-        let radius = r as f64 * stretch;
+        let radius = r as f64 * stretch(o.model.matrix3);
         let visible = !opts.skips.outside_objects
             || frustum_planes(view_proj)
                 .iter()
@@ -87,6 +110,8 @@ impl ObjectUniforms {
             params,
             lobe,
             visible,
+            bounds: (centre, radius),
+            extent: c.length() as f64 + r as f64,
             cull_back: opts.cull == crate::Cull::Back || hidden_backs,
             model: o.model,
             mvp: (view_proj * glam::DMat4::from(o.model)).as_mat4(),
