@@ -214,7 +214,7 @@ run() {
         tail -n 5 "$log.err" | sed 's/^/    /' >&2
         out=null
     fi
-    pixels=$(sed -n 's/.*(\([0-9]*\) pixels shaded).*/\1/p' "$log.err" | tail -n 1)
+    pixels=$(sed -n 's/.* \([0-9]*\) pixels shaded.*/\1/p' "$log.err" | tail -n 1)
     printf '{"section":"%s","case":"%s","tool":"%s","threads":%s,"rep":%s,"pixels_shaded":%s,"load1":%s,"out":%s}\n' \
         "$section" "$case" "$tool" "$threads" "$rep" "${pixels:-null}" "$load" "$out" >>"$RESULTS"
     printf '  %-6s %-22s %-9s t%s r%s  %s ms\n' "$section" "$case" "$tool" "$threads" "$rep" \

@@ -849,7 +849,7 @@ fn band_body<M: Mode, const LOBE: u8, const AVX2: bool>(
             }
             if deferred {
                 if tri.steep {
-                    raster_depth::<true>(tri, t, y0, y1, w, keys);
+                    raster_steep(tri, t, y0, y1, w, keys);
                 } else {
                     raster_depth::<false>(tri, t, y0, y1, w, keys);
                 }
@@ -888,6 +888,14 @@ fn band_body<M: Mode, const LOBE: u8, const AVX2: bool>(
         return unsafe { shade_rows_avx2::<M, LOBE>(ctx, keys, rows, y0) };
     }
     shade_rows::<M, LOBE, false>(ctx, keys, rows, y0)
+}
+
+/// [`raster_depth`] with pixel depths clamped, for the rare steep
+/// triangles, out of line so that the hot loops stay as they were.
+#[cold]
+#[inline(never)]
+fn raster_steep(tri: &Tri, t: u32, y0: i32, y1: i32, w: usize, keys: &mut [u64]) {
+    raster_depth::<true>(tri, t, y0, y1, w, keys);
 }
 
 /// The depth keys of one triangle in rows `y0..=y1` of a band.
@@ -962,7 +970,7 @@ fn depth_band_body(ctx: &Ctx, b: usize, keys: &mut [u64], cols: usize, far: &mut
         for &t in &ctx.chunks[ci].bins[b] {
             let tri = ctx.tri(t);
             if tri.steep {
-                raster_depth::<true>(tri, t, y0, y1, w, keys);
+                raster_steep(tri, t, y0, y1, w, keys);
             } else {
                 raster_depth::<false>(tri, t, y0, y1, w, keys);
             }
