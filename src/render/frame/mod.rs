@@ -1,0 +1,646 @@
+//! One raster frame: vertex stage → clip and set up → bin into bands →
+//! per band, rasterize depth and triangle ids (a visibility buffer), then
+//! shade each visible pixel exactly once.
+//!
+//! Shading after visibility means hidden surfaces cost rasterization only,
+//! and a pixel's colour is computed from its own triangle's data alone, so
+//! results are bit-identical for any draw order of bands or threads.
+//!
+//! Here: the frame's order of work and the band loop. `setup` holds the
+//! vertex and triangle stages, `depth` the rasterization into depth keys
+//! and the occlusion bounds, `deferred` the shading of visible pixels.
+
+mod deferred;
+mod depth;
+mod setup;
+
+use deferred::*;
+use depth::*;
+use setup::*;
+
+use glam::{I64Vec2, Vec3};
+
+use super::bands::{for_each_with, parallel, BAND_ROWS};
+use super::modes::{fragment_dyn, Mode, ObjectUniforms, Varyings};
+use super::occlusion::{DepthBound, Lens, BLOCK as OCCLUSION_BLOCK, CELL, Z_SLACK};
+use super::{Cull, RenderOptions};
+use crate::raster::clip::{ClipResult, Clipper, Vert, MAX_VARYINGS};
+use crate::raster::setup::{EdgePlanes, Setup, Winding};
+use crate::raster::to_fixed;
+use crate::scene::Scene;
+use crate::shade::equation::lobe;
+use crate::shade::lanes::{movemask, Real, F8, LANES, V3};
+use crate::shade::{encode_srgb8, encoder, Encoder, Lighting};
+
+/// No triangle: the background.
+const NONE: u32 = u32::MAX;
+/// A lobe value meaning "objects differ; dispatch per pixel".
+const MIXED: u8 = u8::MAX;
+
+/// Per-thread band buffers.
+pub(crate) struct Scratch {
+    /// Depth and triangle id packed in one key, `depth_bits << 32 | id`:
+    /// the nearest fragment wins and, at equal depth, the lower id (the
+    /// earlier triangle), whatever order the fragments come in.
+    keys: Vec<u64>,
+    /// Per 8-column block of the band: the farthest depth drawn so far.
+    far: Vec<f32>,
+}
+
+/// Buffers reused across frames.
+#[derive(Default)]
+pub(crate) struct FrameBuffers {
+    verts: Vec<Vert>,
+    screen: Vec<Screen>,
+    chunks: Vec<Chunk>,
+    scratch: Vec<Scratch>,
+    /// Per band, the nearest object's depth keys from the hidden-object
+    /// pass (`BAND_ROWS·width + LANES` each), which the bands start from.
+    drawn: Vec<u64>,
+}
+
+/// Statistics of the last frame, for tests and benchmarks.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct FrameStats {
+    /// Triangles submitted.
+    pub triangles_in: usize,
+    /// Triangles (after culling and clipping) that reached the bands.
+    pub triangles_setup: usize,
+    /// Pixels shaded: covered and visible, or with deferred shading off,
+    /// every fragment that passed the depth test.
+    pub pixels_shaded: usize,
+    /// Objects skipped whole, behind the nearest one
+    /// ([`Skips::hidden_objects`](super::Skips::hidden_objects)).
+    pub objects_hidden: usize,
+}
+
+struct Ctx<'a> {
+    chunks: &'a [Chunk],
+    /// Chunk indices in drawing order: nearest object first when occlusion
+    /// culling is on (the keys make the result order-independent), the
+    /// clipped chunk last.
+    order: &'a [usize],
+    /// How many of `order` belong to the first object; after them, each
+    /// band takes its occlusion bound.
+    first_object_chunks: usize,
+    verts: &'a [Vert],
+    objects: &'a [ObjectUniforms],
+    lighting: &'a Lighting,
+    width: usize,
+    height: usize,
+    background: [u8; 4],
+    srgb: Encoder,
+    skips: super::Skips,
+    /// Per chunk: already in the keys of bands that start from
+    /// [`FrameBuffers::drawn`].
+    predrawn: &'a [bool],
+}
+
+impl Ctx<'_> {
+    /// The chunk of a triangle id. The clipped triangles of the last chunk
+    /// may run past `CHUNK` ids; no chunk follows them.
+    #[inline(always)]
+    fn chunk_of(&self, id: u32) -> usize {
+        (id as usize / CHUNK).min(self.chunks.len() - 1)
+    }
+
+    #[inline(always)]
+    fn tri(&self, id: u32) -> &Tri {
+        let c = self.chunk_of(id);
+        &self.chunks[c].tris[id as usize - c * CHUNK]
+    }
+
+    #[inline(always)]
+    fn face(&self, id: u32, tri: &Tri) -> Vec3 {
+        self.chunks[self.chunk_of(id)].faces[tri.face as usize]
+    }
+}
+
+/// Renders one frame with mode `M` into `rgba` (already sized).
+pub(crate) fn draw<M: Mode>(
+    buf: &mut FrameBuffers,
+    scene: &Scene,
+    opts: &RenderOptions,
+    rgba: &mut [u8],
+) -> crate::Result<FrameStats> {
+    let (width, height) = (opts.width, opts.height);
+    let (wf, hf) = (width as f32, height as f32);
+    let cam = &scene.camera;
+    let view_proj = cam.projection(width as f64 / height as f64) * cam.view();
+    let objects = scene
+        .objects
+        .iter()
+        .map(|o| ObjectUniforms::new(o, view_proj, scene, opts))
+        .collect::<crate::Result<Vec<_>>>()?;
+    let lighting = Lighting::new(scene);
+    let clipper = Clipper::new(width, height);
+    let threads = super::bands::thread_count(opts.threads);
+    let bands = (height as usize).div_ceil(BAND_ROWS);
+
+    // Setup chunks, fixed by scene order whatever is skipped, so that
+    // triangle ids (which break depth ties) keep their order.
+    let mut triangles_in = 0;
+    let mut jobs: Vec<(usize, usize, usize)> = Vec::new();
+    for (oi, o) in scene.objects.iter().enumerate() {
+        let n = o.mesh.triangles().len();
+        triangles_in += n;
+        if !objects[oi].visible {
+            continue;
+        }
+        let mut first = 0;
+        while first < n {
+            let count = CHUNK.min(n - first);
+            jobs.push((oi, first, count));
+            first += count;
+        }
+    }
+    let nchunks = jobs.len() + 1;
+    if buf.chunks.len() < nchunks {
+        buf.chunks.resize_with(nchunks, Chunk::default);
+    }
+    buf.chunks.truncate(nchunks);
+    for c in &mut buf.chunks {
+        c.reset(bands);
+    }
+    buf.verts.clear();
+    buf.screen.clear();
+
+    // Drawing order: objects nearest first where occlusion culling can use
+    // it (the view depth of their bounding-sphere centres).
+    let mut objs: Vec<usize> = (0..objects.len())
+        .filter(|&oi| objects[oi].visible)
+        .collect();
+    let f = cam.basis().2;
+    let depth = |oi: usize| (objects[oi].bounds.0 - cam.eye).dot(f);
+    let nearest = objs
+        .iter()
+        .copied()
+        .min_by(|&a, &b| depth(a).total_cmp(&depth(b)));
+    if opts.skips.occlusion {
+        objs.sort_by(|&a, &b| depth(a).total_cmp(&depth(b)));
+    }
+
+    let stage = Stage {
+        scene,
+        objects: &objects,
+        lighting: &lighting,
+        clipper: &clipper,
+        jobs: &jobs,
+        threads,
+        size: (width, height),
+    };
+    let make = || Scratch {
+        keys: vec![0; BAND_ROWS * width as usize + LANES],
+        far: vec![0.0; (width as usize).div_ceil(OCCLUSION_BLOCK)],
+    };
+    let mut todo: Vec<bool> = objects.iter().map(|u| u.visible).collect();
+    let mut bases = vec![0u32; objects.len()];
+    let mut objects_hidden = 0;
+    let stride = BAND_ROWS * width as usize + LANES;
+    let mut predrawn_bands = vec![false; bands];
+    let mut predrawn = vec![false; nchunks];
+    let lens = Lens::new(cam, width, height);
+    let candidates: Vec<_> = if let (true, Some(front)) = (opts.skips.hidden_objects, nearest) {
+        // Objects that may lie wholly behind the nearest one, where it is.
+        let on_screen = |oi: usize| {
+            let u = &objects[oi];
+            let norm = u
+                .mvp
+                .to_cols_array()
+                .iter()
+                .map(|&x| x as f64 * x as f64)
+                .sum::<f64>();
+            lens.project(u.bounds, norm.sqrt(), u.extent)
+        };
+        let whole = [0, 0, width as i32 - 1, height as i32 - 1];
+        let front_rect = on_screen(front).map_or(whole, |p| p.rect);
+        objs.iter()
+            .filter(|&&oi| oi != front)
+            .filter_map(|&oi| on_screen(oi).map(|p| (oi, p)))
+            .filter(|(_, p)| {
+                let (r, f) = (p.rect, front_rect);
+                r[0].max(f[0]) <= r[2].min(f[2]) && r[1].max(f[1]) <= r[3].min(f[3])
+            })
+            .collect()
+    } else {
+        Vec::new()
+    };
+    if !candidates.is_empty() {
+        // Set up and rasterize the nearest object's depth, where the
+        // candidates are, into a coarse bound; drop the objects behind it.
+        let first = nearest.unwrap_or(0);
+        let only: Vec<bool> = (0..objects.len()).map(|oi| oi == first).collect();
+        stage.run::<M>(buf, &only, &mut bases);
+        todo[first] = false;
+        let mut wanted = vec![false; bands];
+        for (_, p) in &candidates {
+            for w in &mut wanted[p.rect[1] as usize / BAND_ROWS..=p.rect[3] as usize / BAND_ROWS] {
+                *w = true;
+            }
+        }
+        let order: Vec<usize> = (0..jobs.len()).filter(|&ci| jobs[ci].0 == first).collect();
+        let mut bound = DepthBound::new(width as usize, height as usize);
+        let cols = bound.cols();
+        buf.drawn.resize(bands * stride, CLEAR_KEY);
+        let ctx = Ctx {
+            chunks: &buf.chunks,
+            order: &order,
+            first_object_chunks: usize::MAX,
+            verts: &buf.verts,
+            objects: &objects,
+            lighting: &lighting,
+            width: width as usize,
+            height: height as usize,
+            background: [0; 4],
+            srgb: encoder(),
+            skips: opts.skips,
+            predrawn: &[],
+        };
+        let work: Vec<_> = bound
+            .bands_mut()
+            .zip(buf.drawn.chunks_mut(stride))
+            .enumerate()
+            .filter(|(b, _)| wanted[*b])
+            .collect();
+        parallel(threads, work, |(b, (far, keys))| {
+            depth_band(&ctx, b, keys, cols, far)
+        });
+        if opts.skips.deferred_shading {
+            // Forward shading must see every fragment drawn: there the
+            // bands draw the nearest object again.
+            predrawn_bands = wanted;
+            for (ci, job) in jobs.iter().enumerate() {
+                predrawn[ci] = job.0 == first;
+            }
+        }
+        for (oi, p) in &candidates {
+            if lens.hidden(p, &bound) {
+                todo[*oi] = false;
+                objects_hidden += 1;
+            }
+        }
+    }
+    stage.run::<M>(buf, &todo, &mut bases);
+
+    // Clipping, serially, in triangle order, into the last chunk.
+    let to_clip: Vec<(u32, u32)> = buf.chunks[..nchunks - 1]
+        .iter()
+        .flat_map(|c| c.to_clip.iter().copied())
+        .collect();
+    let clip_base = ((nchunks - 1) * CHUNK) as u32;
+    let mut poly = [Vert::default(); 9];
+    for (oi, ti) in to_clip {
+        let (o, u) = (&scene.objects[oi as usize], &objects[oi as usize]);
+        let v = o.mesh.triangles()[ti as usize].map(|i| i + bases[oi as usize]);
+        let tri = v.map(|i| buf.verts[i as usize]);
+        let ClipResult::Polygon(n) = clipper.clip([&tri[0], &tri[1], &tri[2]], &mut poly) else {
+            // Rejected, or inside the planes yet off the fixed-point range
+            // (cannot happen: the guard band is inside it).
+            continue;
+        };
+        let last = buf.chunks.len() - 1;
+        let face = if M::NEEDS_FACE {
+            let f = face_normal(&buf.verts, v, u.mirrored);
+            buf.chunks[last].faces.push(f);
+            buf.chunks[last].faces.len() as u32 - 1
+        } else {
+            0
+        };
+        let first = buf.verts.len() as u32;
+        for p in &poly[..n] {
+            buf.verts.push(*p);
+            buf.screen.push(screen_of(p.clip, true, wf, hf));
+        }
+        for k in 1..n as u32 - 1 {
+            let sub = [first, first + k, first + k + 1];
+            let s = sub.map(|i| buf.screen[i as usize]);
+            if s.iter().any(|q| q.needs_clip) {
+                continue;
+            }
+            let at = Placement {
+                base: clip_base,
+                object: oi,
+                mirrored: u.mirrored,
+                cull: u.cull(),
+                size: (width, height),
+            };
+            buf.chunks[last].push(&at, s, sub, face);
+        }
+    }
+
+    // Chunks of one object in order, objects in drawing order, the clipped
+    // triangles last.
+    let mut order = Vec::with_capacity(nchunks);
+    let mut first_object_chunks = 0;
+    for (rank, &oi) in objs.iter().enumerate() {
+        for (ci, job) in jobs.iter().enumerate() {
+            if job.0 == oi && !buf.chunks[ci].tris.is_empty() {
+                order.push(ci);
+                if rank == 0 {
+                    first_object_chunks += 1;
+                }
+            }
+        }
+    }
+    if !opts.skips.occlusion || objs.len() < 2 {
+        first_object_chunks = usize::MAX;
+    }
+    order.push(nchunks - 1);
+
+    // Bands: visibility, then shading.
+    let bg = scene.background.clamp(Vec3::ZERO, Vec3::ONE);
+    let ctx = Ctx {
+        chunks: &buf.chunks,
+        order: &order,
+        first_object_chunks,
+        verts: &buf.verts,
+        objects: &objects,
+        lighting: &lighting,
+        width: width as usize,
+        height: height as usize,
+        background: [
+            encode_srgb8(bg.x),
+            encode_srgb8(bg.y),
+            encode_srgb8(bg.z),
+            255,
+        ],
+        srgb: encoder(),
+        skips: opts.skips,
+        predrawn: &predrawn,
+    };
+    let shared_lobe = objects
+        .first()
+        .map(|o| o.lobe)
+        .filter(|l| objects.iter().all(|o| o.lobe == *l));
+    let shaded = std::sync::atomic::AtomicUsize::new(0);
+    let run = |(b, (rows, pre)): (usize, (&mut [u8], Option<&mut [u64]>)), s: &mut Scratch| {
+        let n = match shared_lobe {
+            Some(lobe::NONE) => band::<M, { lobe::NONE }>(&ctx, b, rows, pre, s),
+            Some(lobe::PHONG) => band::<M, { lobe::PHONG }>(&ctx, b, rows, pre, s),
+            Some(lobe::BLINN) => band::<M, { lobe::BLINN }>(&ctx, b, rows, pre, s),
+            _ => band::<M, MIXED>(&ctx, b, rows, pre, s),
+        };
+        shaded.fetch_add(n, std::sync::atomic::Ordering::Relaxed);
+    };
+    let pre: Vec<Option<&mut [u64]>> = if predrawn_bands.contains(&true) {
+        buf.drawn
+            .chunks_mut(stride)
+            .zip(&predrawn_bands)
+            .map(|(k, &p)| if p { Some(k) } else { None })
+            .collect()
+    } else {
+        (0..bands).map(|_| None).collect()
+    };
+    let mut work: Vec<_> = rgba
+        .chunks_mut(4 * BAND_ROWS * width as usize)
+        .zip(pre)
+        .enumerate()
+        .collect();
+    if threads > 1 {
+        // The busiest bands first (by binned triangles), so that no thread
+        // is left with a heavy band at the end. Bands own their pixels:
+        // the order does not change the image.
+        let load = |b: usize| -> usize { buf.chunks.iter().map(|c| c.bins[b].len()).sum() };
+        let loads: Vec<usize> = (0..work.len()).map(load).collect();
+        work.sort_by_key(|(b, _)| std::cmp::Reverse(loads[*b]));
+    }
+    for_each_with(work, threads, &mut buf.scratch, make, run);
+    Ok(FrameStats {
+        triangles_in,
+        triangles_setup: buf.chunks.iter().map(|c| c.tris.len()).sum(),
+        pixels_shaded: shaded.into_inner(),
+        objects_hidden,
+    })
+}
+
+/// Whether to run the AVX2 builds: the CPU has AVX2 (and, in tests, the
+/// thread has not asked for the portable build).
+#[cfg(target_arch = "x86_64")]
+fn avx2() -> bool {
+    #[cfg(test)]
+    if tests::PORTABLE.with(|p| p.get()) {
+        return false;
+    }
+    std::arch::is_x86_feature_detected!("avx2")
+}
+
+/// Rasterizes and shades one band; returns the number of shaded pixels.
+/// Runs the AVX2 build of the same code where the CPU has it.
+/// `pre`, where given, holds the band's keys of the chunks marked
+/// `predrawn`.
+fn band<M: Mode, const LOBE: u8>(
+    ctx: &Ctx,
+    b: usize,
+    rows: &mut [u8],
+    pre: Option<&mut [u64]>,
+    s: &mut Scratch,
+) -> usize {
+    #[cfg(target_arch = "x86_64")]
+    if avx2() {
+        // SAFETY: the CPU supports AVX2, checked just above.
+        return unsafe { band_avx2::<M, LOBE>(ctx, b, rows, pre, s) };
+    }
+    band_body::<M, LOBE, false>(ctx, b, rows, pre, s)
+}
+
+/// [`band_body`] compiled with AVX2, so the eight-lane shading becomes
+/// 256-bit instructions. Same IEEE operations, same results.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn band_avx2<M: Mode, const LOBE: u8>(
+    ctx: &Ctx,
+    b: usize,
+    rows: &mut [u8],
+    pre: Option<&mut [u64]>,
+    s: &mut Scratch,
+) -> usize {
+    band_body::<M, LOBE, true>(ctx, b, rows, pre, s)
+}
+
+#[inline(always)]
+fn band_body<M: Mode, const LOBE: u8, const AVX2: bool>(
+    ctx: &Ctx,
+    b: usize,
+    rows: &mut [u8],
+    pre: Option<&mut [u64]>,
+    s: &mut Scratch,
+) -> usize {
+    let w = ctx.width;
+    let y_start = b * BAND_ROWS;
+    let nrows = rows.len() / (4 * w);
+    if ctx.skips.empty_bands && ctx.chunks.iter().all(|c| c.bins[b].is_empty()) {
+        fill(rows, ctx.background);
+        return 0;
+    }
+    // A renderer may be reused at another size: grow the scratch to fit.
+    let blocks = w.div_ceil(OCCLUSION_BLOCK);
+    if s.keys.len() < nrows * w + LANES || s.far.len() < blocks {
+        s.keys.resize(nrows * w + LANES, CLEAR_KEY);
+        s.far.resize(blocks, 0.0);
+    }
+    // A group of eight may start at the last pixel: pad by eight.
+    let predrawn = pre.is_some();
+    let keys = match pre {
+        Some(k) => &mut k[..nrows * w + LANES],
+        None => {
+            let k = &mut s.keys[..nrows * w + LANES];
+            k.fill(CLEAR_KEY);
+            k
+        }
+    };
+    let (y0, y1) = (y_start as i32, (y_start + nrows) as i32 - 1);
+    debug_assert!(y_start + nrows <= ctx.height);
+    let deferred = ctx.skips.deferred_shading;
+    if !deferred {
+        fill(rows, ctx.background);
+    }
+    let mut forward_shaded = 0;
+    let mut bounded = false;
+    for (n, &ci) in ctx.order.iter().enumerate() {
+        if n == ctx.first_object_chunks {
+            // The nearest object is drawn: bound each block's depth, so
+            // triangles wholly behind it are skipped below.
+            block_far(keys, nrows, w, &mut s.far[..blocks]);
+            bounded = true;
+        }
+        if predrawn && ctx.predrawn[ci] {
+            continue;
+        }
+        for &t in &ctx.chunks[ci].bins[b] {
+            let tri = ctx.tri(t);
+            if bounded {
+                // Hidden if every pixel it could cover is already nearer than
+                // its nearest vertex (less the plane's rounding).
+                let (b0, b1) = (
+                    tri.bbox[0] as usize / OCCLUSION_BLOCK,
+                    tri.bbox[2] as usize / OCCLUSION_BLOCK,
+                );
+                if s.far[b0..=b1].iter().all(|&f| f < tri.zmin - Z_SLACK) {
+                    continue;
+                }
+            }
+            if deferred {
+                if tri.steep {
+                    raster_steep(tri, t, y0, y1, w, keys);
+                } else {
+                    raster_depth::<false>(tri, t, y0, y1, w, keys);
+                }
+                continue;
+            }
+            tri.planes.for_each_span(tri.bbox, y0, y1, |y, xa, xb| {
+                let row = (y - y0) as usize * w;
+                let zr = tri.z0 + tri.zy * (y as f32 + 0.5 - tri.y0);
+                for x in xa..=xb {
+                    // The depth of `raster_depth`, one pixel at a time.
+                    let z = zr + tri.zx * (x as f32 + 0.5 - tri.x0);
+                    let i = row + x as usize;
+                    let k = if tri.steep {
+                        key::<true>(z, tri, t)
+                    } else {
+                        key::<false>(z, tri, t)
+                    };
+                    if k < keys[i] {
+                        keys[i] = k;
+                        // Forward shading: every fragment that passes, as drawn.
+                        forward_shaded += 1;
+                        let c = shade_one::<M, LOBE>(ctx, t, tri, x, y);
+                        rows[4 * i..4 * i + 4].copy_from_slice(&c);
+                    }
+                }
+            });
+        }
+    }
+    if !deferred {
+        return forward_shaded;
+    }
+    let keys = &keys[..nrows * w];
+    #[cfg(target_arch = "x86_64")]
+    if AVX2 {
+        // SAFETY: `AVX2` is only set where the CPU has AVX2.
+        return unsafe { shade_rows_avx2::<M, LOBE>(ctx, keys, rows, y0) };
+    }
+    shade_rows::<M, LOBE, false>(ctx, keys, rows, y0)
+}
+
+/// Fills RGBA8 pixels with one colour, 32 bytes at a time.
+#[inline(always)]
+fn fill(rgba: &mut [u8], colour: [u8; 4]) {
+    let eight: [u8; 32] = std::array::from_fn(|i| colour[i % 4]);
+    let mut chunks = rgba.chunks_exact_mut(32);
+    for c in &mut chunks {
+        c.copy_from_slice(&eight);
+    }
+    let rest = chunks.into_remainder();
+    let n = rest.len();
+    rest.copy_from_slice(&eight[..n]);
+}
+
+#[cfg(test)]
+pub(crate) mod tests {
+    use glam::{DAffine3, DVec3};
+
+    use crate::geometry::{icosphere, torus, uv_sphere};
+    use crate::{Light, Material, Object, RenderOptions, Renderer, Scene, Shading, SpecularModel};
+
+    thread_local! {
+        /// Forces the portable build of the band loops on this thread (the
+        /// frame runs on it when `threads` is 1).
+        pub(crate) static PORTABLE: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+    }
+
+    fn frame(scene: &Scene, mode: Shading, portable: bool) -> Vec<u8> {
+        PORTABLE.with(|p| p.set(portable));
+        let opts = RenderOptions {
+            threads: 1,
+            ..RenderOptions::new(203, 150, mode)
+        };
+        let img = Renderer::new().render(scene, &opts).unwrap();
+        PORTABLE.with(|p| p.set(false));
+        img.as_rgba().to_vec()
+    }
+
+    /// The AVX2 build (gathers, movemasks, 256-bit lanes) and the portable
+    /// one give the same bits. Meaningful where the CPU has AVX2, as on the
+    /// machines this was written on; elsewhere both runs are portable.
+    #[test]
+    fn avx2_and_portable_builds_agree_bit_for_bit() {
+        let glossy = Scene::with_object(Object::new(uv_sphere(48, 24).unwrap()));
+        let mut mixed = Scene::with_object(
+            Object::new(torus(40, 20).unwrap())
+                .with_model(DAffine3::from_translation(DVec3::new(-0.6, 0.0, 0.0))),
+        );
+        mixed.objects.push(
+            Object::new(icosphere(2).unwrap())
+                .with_model(DAffine3::from_scale(DVec3::new(0.7, 0.5, 0.6)))
+                .with_material(Material {
+                    specular: SpecularModel::Blinn,
+                    shininess: 300.0,
+                    ..Material::default()
+                }),
+        );
+        mixed.objects.push(
+            Object::new(uv_sphere(16, 8).unwrap())
+                .with_model(DAffine3::from_translation(DVec3::new(0.8, 0.3, 0.2)))
+                .with_material(Material {
+                    ks: 0.0,
+                    ..Material::default()
+                }),
+        );
+        mixed.lights.push(Light::Point {
+            position: DVec3::new(-2.0, 1.0, 2.0),
+            color: glam::Vec3::new(0.5, 0.4, 0.3),
+        });
+        for (name, scene) in [("glossy sphere", glossy), ("mixed objects", mixed)] {
+            for mode in [
+                Shading::Flat,
+                Shading::Gouraud,
+                Shading::Phong,
+                Shading::Exact,
+            ] {
+                let (fast, portable) = (frame(&scene, mode, false), frame(&scene, mode, true));
+                let differ = fast.iter().zip(&portable).filter(|(a, b)| a != b).count();
+                assert_eq!(differ, 0, "{name}, {mode}: {differ} bytes differ");
+            }
+        }
+    }
+}

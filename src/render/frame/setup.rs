@@ -1,0 +1,315 @@
+//! The geometry stages of a frame: the vertex stage (once per vertex, in
+//! parallel slices) and triangle setup (cull, snap, edge planes, depth
+//! plane, binning into bands) in fixed chunks of input triangles.
+
+use super::*;
+
+/// Per-vertex window data, computed once per vertex.
+#[derive(Clone, Copy, Default)]
+pub(super) struct Screen {
+    pub(super) fixed: I64Vec2,
+    pub(super) z: f32,
+    pub(super) inv_w: f32,
+    /// Set when the vertex is outside a clipped plane (then `fixed` is unused).
+    pub(super) needs_clip: bool,
+}
+
+/// A triangle ready for the bands.
+#[derive(Clone, Copy)]
+pub(super) struct Tri {
+    /// Inclusive pixel box `[x0, y0, x1, y1]`, inside the viewport.
+    pub(super) bbox: [i32; 4],
+    /// The exact edge functions and fill rule.
+    pub(super) planes: EdgePlanes,
+    /// Vertex indices in the setup's canonical order.
+    pub(super) v: [u32; 3],
+    pub(super) inv_w: [f32; 3],
+    /// Depth plane: z = z0 + zx·(x − x0) + zy·(y − y0), pixel units.
+    pub(super) z0: f32,
+    pub(super) zx: f32,
+    pub(super) zy: f32,
+    pub(super) x0: f32,
+    pub(super) y0: f32,
+    /// The smallest vertex depth, at least 0. No pixel depth of the
+    /// triangle is below `zmin − Z_SLACK`: the plane's rounding is bounded
+    /// by that, or else (`steep`) pixel depths are clamped to `zmin`.
+    pub(super) zmin: f32,
+    pub(super) steep: bool,
+    pub(super) object: u32,
+    /// Index into the face normals (flat mode only).
+    pub(super) face: u32,
+}
+
+/// Input triangles per setup chunk. Chunks are fixed by triangle index, not
+/// by thread, so the triangle order (which breaks depth ties) and the image
+/// do not depend on the thread count.
+pub(super) const CHUNK: usize = 4096;
+
+/// The set-up triangles of one chunk of input triangles, binned per band.
+/// Triangle `k` of chunk `c` has the id `c·CHUNK + k` in the visibility
+/// buffer; the last chunk holds the clipped triangles.
+#[derive(Default)]
+pub(super) struct Chunk {
+    pub(super) tris: Vec<Tri>,
+    pub(super) faces: Vec<Vec3>,
+    pub(super) bins: Vec<Vec<u32>>,
+    /// Input triangles that need clipping: (object, triangle index).
+    pub(super) to_clip: Vec<(u32, u32)>,
+}
+
+impl Chunk {
+    pub(super) fn reset(&mut self, bands: usize) {
+        self.tris.clear();
+        self.faces.clear();
+        self.to_clip.clear();
+        self.bins.resize_with(bands, Vec::new);
+        self.bins.truncate(bands);
+        for b in &mut self.bins {
+            b.clear();
+        }
+    }
+
+    /// Sets up one (sub)triangle and bins it.
+    #[inline(always)]
+    pub(super) fn push(&mut self, at: &Placement, screen: [Screen; 3], v: [u32; 3], face: u32) {
+        let Placement {
+            base,
+            object,
+            mirrored,
+            cull,
+            size,
+        } = *at;
+        let s = screen;
+        if cull == Cull::Back {
+            // Cull before the setup: with y down, a positive cross product
+            // is clockwise on screen, a back face (a front face if mirrored).
+            let cross = (s[1].fixed - s[0].fixed).perp_dot(s[2].fixed - s[0].fixed);
+            if (cross > 0) != mirrored {
+                return;
+            }
+        }
+        let Some((setup, winding)) =
+            Setup::new([s[0].fixed, s[1].fixed, s[2].fixed], size.0, size.1)
+        else {
+            return;
+        };
+        let front = (winding == Winding::CounterClockwise) != mirrored;
+        if cull == Cull::Back && !front {
+            return;
+        }
+        let (v, s) = if setup.swapped {
+            ([v[0], v[2], v[1]], [s[0], s[2], s[1]])
+        } else {
+            (v, s)
+        };
+        // Depth plane from the snapped positions, in f64.
+        let one = crate::raster::SUBPIXEL_ONE as f64;
+        let p = s.map(|q| (q.fixed.x as f64 / one, q.fixed.y as f64 / one, q.z as f64));
+        let (d1, d2) = (
+            (p[1].0 - p[0].0, p[1].1 - p[0].1, p[1].2 - p[0].2),
+            (p[2].0 - p[0].0, p[2].1 - p[0].1, p[2].2 - p[0].2),
+        );
+        let det = d1.0 * d2.1 - d2.0 * d1.1;
+        let zx = (d1.2 * d2.1 - d2.2 * d1.1) / det;
+        let zy = (d2.2 * d1.0 - d1.2 * d2.0) / det;
+        let id = base + self.tris.len() as u32;
+        let (zx, zy) = (zx as f32, zy as f32);
+        let zmin = s[0].z.min(s[1].z).min(s[2].z).max(0.0);
+        // Bound on the rounding of the depth plane at a pixel of the box
+        // (coefficients and evaluation, a few ulps of its largest terms).
+        let [bx0, by0, bx1, by1] = setup.bbox;
+        let spread = (p[0].2 as f32).abs()
+            + zx.abs() * (bx1 - bx0 + 2) as f32
+            + zy.abs() * (by1 - by0 + 2) as f32;
+        // NaN (a degenerate plane) counts as steep.
+        let steep = (4e-7 * spread).partial_cmp(&Z_SLACK) != Some(std::cmp::Ordering::Less);
+        let tri = Tri {
+            bbox: setup.bbox,
+            planes: setup.planes(),
+            v,
+            inv_w: s.map(|q| q.inv_w),
+            z0: p[0].2 as f32,
+            zx,
+            zy,
+            x0: p[0].0 as f32,
+            y0: p[0].1 as f32,
+            zmin,
+            steep,
+            object,
+            face,
+        };
+        let (b0, b1) = (
+            tri.bbox[1] as usize / BAND_ROWS,
+            tri.bbox[3] as usize / BAND_ROWS,
+        );
+        for bin in &mut self.bins[b0..=b1] {
+            bin.push(id);
+        }
+        self.tris.push(tri);
+    }
+}
+
+/// Where a chunk's triangles come from and go to.
+#[derive(Clone, Copy)]
+pub(super) struct Placement {
+    /// Id of the chunk's first triangle.
+    pub(super) base: u32,
+    pub(super) object: u32,
+    pub(super) mirrored: bool,
+    pub(super) cull: Cull,
+    /// Viewport size.
+    pub(super) size: (u32, u32),
+}
+
+pub(super) fn window(c: glam::Vec4, w: f32, h: f32) -> (glam::Vec2, f32, f32) {
+    let inv_w = 1.0 / c.w;
+    let ndc = c.truncate() * inv_w;
+    (
+        glam::Vec2::new((ndc.x + 1.0) * 0.5 * w, (1.0 - ndc.y) * 0.5 * h),
+        ndc.z * 0.5 + 0.5,
+        inv_w,
+    )
+}
+
+/// Window data of a clip-space vertex, or `needs_clip`.
+pub(super) fn screen_of(c: glam::Vec4, inside: bool, w: f32, h: f32) -> Screen {
+    let clipped = Screen {
+        needs_clip: true,
+        ..Screen::default()
+    };
+    if !inside {
+        return clipped;
+    }
+    let (p, z, inv_w) = window(c, w, h);
+    match to_fixed(p) {
+        Some(fixed) => Screen {
+            fixed,
+            z,
+            inv_w,
+            needs_clip: false,
+        },
+        None => clipped,
+    }
+}
+
+/// The geometric normal of a triangle from its world positions (the first
+/// three varyings of flat mode), flipped back outward under a mirror.
+pub(super) fn face_normal(verts: &[Vert], v: [u32; 3], mirrored: bool) -> Vec3 {
+    let w = v.map(|i| Vec3::from_slice(&verts[i as usize].var[..3]));
+    let n = (w[1] - w[0]).cross(w[2] - w[0]).normalize_or(Vec3::Z);
+    if mirrored {
+        -n
+    } else {
+        n
+    }
+}
+
+/// What the vertex and triangle stages need of a frame.
+pub(super) struct Stage<'a> {
+    pub(super) scene: &'a Scene,
+    pub(super) objects: &'a [ObjectUniforms],
+    pub(super) lighting: &'a Lighting,
+    pub(super) clipper: &'a Clipper,
+    /// Setup chunks: (object, first triangle, count), in scene order.
+    pub(super) jobs: &'a [(usize, usize, usize)],
+    pub(super) threads: usize,
+    pub(super) size: (u32, u32),
+}
+
+impl Stage<'_> {
+    /// Vertex and triangle stages of the objects with `todo[object]` set:
+    /// their vertices are appended (their first index into `bases`), their
+    /// triangles set up and binned into their chunks. Triangles that need
+    /// clipping are only listed in their chunks.
+    pub(super) fn run<M: Mode>(&self, buf: &mut FrameBuffers, todo: &[bool], bases: &mut [u32]) {
+        let (scene, objects) = (self.scene, self.objects);
+        let (wf, hf) = (self.size.0 as f32, self.size.1 as f32);
+        // Vertex stage: once per vertex, in parallel slices.
+        let start = buf.verts.len();
+        let mut total = start;
+        for (oi, o) in scene.objects.iter().enumerate() {
+            if todo[oi] {
+                bases[oi] = total as u32;
+                total += o.mesh.positions().len();
+            }
+        }
+        buf.verts.resize(total, Vert::default());
+        buf.screen.resize(total, Screen::default());
+        const VCHUNK: usize = 2048;
+        let mut jobs = Vec::new();
+        let (mut vrest, mut srest) = (&mut buf.verts[start..], &mut buf.screen[start..]);
+        for (oi, o) in scene.objects.iter().enumerate() {
+            if !todo[oi] {
+                continue;
+            }
+            let n = o.mesh.positions().len();
+            let mut first = 0;
+            while first < n {
+                let len = VCHUNK.min(n - first);
+                let (v, vr) = vrest.split_at_mut(len);
+                let (s, sr) = srest.split_at_mut(len);
+                (vrest, srest) = (vr, sr);
+                jobs.push((oi, first, v, s));
+                first += len;
+            }
+        }
+        let (lighting, clipper) = (self.lighting, self.clipper);
+        parallel(self.threads, jobs, |(oi, first, v, s)| {
+            let (o, u) = (&scene.objects[oi], &objects[oi]);
+            let (pos, nrm) = (o.mesh.positions(), o.mesh.normals());
+            for (k, (vert, sc)) in v.iter_mut().zip(s.iter_mut()).enumerate() {
+                let (p, n) = (pos[first + k], nrm[first + k]);
+                let world = u.model.transform_point3(p.as_dvec3()).as_vec3();
+                let normal = if M::NEEDS_NORMAL {
+                    (u.normal_matrix * n).normalize_or(Vec3::Z)
+                } else {
+                    Vec3::ZERO
+                };
+                let clip = u.mvp * p.extend(1.0);
+                *vert = Vert {
+                    clip,
+                    var: M::vertex(lighting, u, world, normal, p),
+                };
+                *sc = screen_of(clip, clipper.inside(clip), wf, hf);
+            }
+        });
+
+        // Triangle stage, in fixed chunks: reject, set up, bin.
+        let (verts, screen) = (&buf.verts[..], &buf.screen[..]);
+        let work: Vec<_> = self
+            .jobs
+            .iter()
+            .copied()
+            .zip(buf.chunks.iter_mut())
+            .enumerate()
+            .filter(|(_, ((oi, _, _), _))| todo[*oi])
+            .collect();
+        let bases = &*bases;
+        parallel(self.threads, work, |(ci, ((oi, first, count), chunk))| {
+            let (o, u) = (&scene.objects[oi], &objects[oi]);
+            let base = bases[oi];
+            let at = Placement {
+                base: (ci * CHUNK) as u32,
+                object: oi as u32,
+                mirrored: u.mirrored,
+                cull: u.cull(),
+                size: self.size,
+            };
+            for (k, t) in o.mesh.triangles()[first..first + count].iter().enumerate() {
+                let v = t.map(|i| i + base);
+                let s = v.map(|i| screen[i as usize]);
+                if s.iter().any(|q| q.needs_clip) {
+                    chunk.to_clip.push((oi as u32, (first + k) as u32));
+                    continue;
+                }
+                let face = if M::NEEDS_FACE {
+                    chunk.faces.push(face_normal(verts, v, u.mirrored));
+                    chunk.faces.len() as u32 - 1
+                } else {
+                    0
+                };
+                chunk.push(&at, s, v, face);
+            }
+        });
+    }
+}
