@@ -4,19 +4,15 @@
 
 use super::*;
 
-/// [`shade_rows`] compiled with AVX2, apart from the rasterization (two
-/// smaller functions keep the register allocation of each loop simpler:
-/// measured 3 % fewer instructions per frame).
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-#[inline(never)]
-pub(super) unsafe fn shade_rows_avx2<M: Mode, const LOBE: u8>(
-    ctx: &Ctx,
-    keys: &[u64],
-    rows: &mut [u8],
-    y0: i32,
-) -> usize {
-    shade_rows::<M, LOBE, true>(ctx, keys, rows, y0)
+builds! {
+    /// [`shade_rows`] in the widest build the CPU has, a function apart
+    /// from the rasterization: two smaller functions keep the register
+    /// allocation of each loop simpler (measured 3 % fewer instructions).
+    pub(super) fn shade_band_rows [M: Mode, const LOBE: u8] [M, LOBE] const LEVEL;
+    #[inline(never)]
+    (ctx: &Ctx, keys: &[u64], rows: &mut [u8], y0: i32) -> usize {
+        shade_rows::<M, LOBE, { LEVEL != PORTABLE }>(ctx, keys, rows, y0)
+    }
 }
 
 /// Deferred shading of a band's rows from its depth keys, eight pixels at

@@ -82,30 +82,14 @@ pub(super) fn raster_depth<const CLAMP: bool>(
     });
 }
 
-/// The nearest object's depth in band `b`, reduced to the farthest depth
-/// per cell into `far`, `cols` cells per row of cells (for
-/// [`Skips::hidden_objects`](super::Skips)).
-pub(super) fn depth_band(ctx: &Ctx, b: usize, keys: &mut [u64], cols: usize, far: &mut [f32]) {
-    #[cfg(target_arch = "x86_64")]
-    if avx2() {
-        // SAFETY: the CPU supports AVX2, checked just above.
-        return unsafe { depth_band_avx2(ctx, b, keys, cols, far) };
+builds! {
+    /// The nearest object's depth in band `b`, reduced to the farthest
+    /// depth per cell into `far`, `cols` cells per row of cells (for
+    /// [`Skips::hidden_objects`](super::Skips)).
+    pub(super) fn depth_band [] []
+    (ctx: &Ctx, b: usize, keys: &mut [u64], cols: usize, far: &mut [f32]) {
+        depth_band_body(ctx, b, keys, cols, far)
     }
-    depth_band_body(ctx, b, keys, cols, far)
-}
-
-/// [`depth_band_body`] compiled with AVX2 (exact integer and depth
-/// arithmetic either way).
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-pub(super) unsafe fn depth_band_avx2(
-    ctx: &Ctx,
-    b: usize,
-    keys: &mut [u64],
-    cols: usize,
-    far: &mut [f32],
-) {
-    depth_band_body(ctx, b, keys, cols, far)
 }
 
 #[inline(always)]

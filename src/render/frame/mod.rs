@@ -12,10 +12,12 @@
 
 mod deferred;
 mod depth;
+mod isa;
 mod setup;
 
 use deferred::*;
 use depth::*;
+use isa::*;
 use setup::*;
 
 use glam::{I64Vec2, Vec3};
@@ -413,52 +415,18 @@ pub(crate) fn draw<M: Mode>(
     })
 }
 
-/// Whether to run the AVX2 builds: the CPU has AVX2 (and, in tests, the
-/// thread has not asked for the portable build).
-#[cfg(target_arch = "x86_64")]
-fn avx2() -> bool {
-    #[cfg(test)]
-    if tests::PORTABLE.with(|p| p.get()) {
-        return false;
+builds! {
+    /// Rasterizes and shades one band; returns the number of shaded
+    /// pixels. `pre`, where given, holds the band's keys of the chunks
+    /// marked `predrawn`.
+    fn band [M: Mode, const LOBE: u8] [M, LOBE]
+    (ctx: &Ctx, b: usize, rows: &mut [u8], pre: Option<&mut [u64]>, s: &mut Scratch) -> usize {
+        band_body::<M, LOBE>(ctx, b, rows, pre, s)
     }
-    std::arch::is_x86_feature_detected!("avx2")
-}
-
-/// Rasterizes and shades one band; returns the number of shaded pixels.
-/// Runs the AVX2 build of the same code where the CPU has it.
-/// `pre`, where given, holds the band's keys of the chunks marked
-/// `predrawn`.
-fn band<M: Mode, const LOBE: u8>(
-    ctx: &Ctx,
-    b: usize,
-    rows: &mut [u8],
-    pre: Option<&mut [u64]>,
-    s: &mut Scratch,
-) -> usize {
-    #[cfg(target_arch = "x86_64")]
-    if avx2() {
-        // SAFETY: the CPU supports AVX2, checked just above.
-        return unsafe { band_avx2::<M, LOBE>(ctx, b, rows, pre, s) };
-    }
-    band_body::<M, LOBE, false>(ctx, b, rows, pre, s)
-}
-
-/// [`band_body`] compiled with AVX2, so the eight-lane shading becomes
-/// 256-bit instructions. Same IEEE operations, same results.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-unsafe fn band_avx2<M: Mode, const LOBE: u8>(
-    ctx: &Ctx,
-    b: usize,
-    rows: &mut [u8],
-    pre: Option<&mut [u64]>,
-    s: &mut Scratch,
-) -> usize {
-    band_body::<M, LOBE, true>(ctx, b, rows, pre, s)
 }
 
 #[inline(always)]
-fn band_body<M: Mode, const LOBE: u8, const AVX2: bool>(
+fn band_body<M: Mode, const LOBE: u8>(
     ctx: &Ctx,
     b: usize,
     rows: &mut [u8],
@@ -554,12 +522,7 @@ fn band_body<M: Mode, const LOBE: u8, const AVX2: bool>(
         return forward_shaded;
     }
     let keys = &keys[..nrows * w];
-    #[cfg(target_arch = "x86_64")]
-    if AVX2 {
-        // SAFETY: `AVX2` is only set where the CPU has AVX2.
-        return unsafe { shade_rows_avx2::<M, LOBE>(ctx, keys, rows, y0) };
-    }
-    shade_rows::<M, LOBE, false>(ctx, keys, rows, y0)
+    shade_band_rows::<M, LOBE>(ctx, keys, rows, y0)
 }
 
 /// Fills RGBA8 pixels with one colour, 32 bytes at a time.
@@ -579,31 +542,34 @@ fn fill(rgba: &mut [u8], colour: [u8; 4]) {
 pub(crate) mod tests {
     use glam::{DAffine3, DVec3};
 
+    use super::Isa;
     use crate::geometry::{icosphere, torus, uv_sphere};
     use crate::{Light, Material, Object, RenderOptions, Renderer, Scene, Shading, SpecularModel};
 
     thread_local! {
-        /// Forces the portable build of the band loops on this thread (the
+        /// The widest build of the band loops this thread may run (the
         /// frame runs on it when `threads` is 1).
-        pub(crate) static PORTABLE: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+        pub(crate) static CAP: std::cell::Cell<Isa> = const { std::cell::Cell::new(Isa::Avx512) };
     }
 
-    fn frame(scene: &Scene, mode: Shading, portable: bool) -> Vec<u8> {
-        PORTABLE.with(|p| p.set(portable));
+    fn frame(scene: &Scene, mode: Shading, cap: Isa) -> Vec<u8> {
+        CAP.with(|c| c.set(cap));
         let opts = RenderOptions {
             threads: 1,
             ..RenderOptions::new(203, 150, mode)
         };
         let img = Renderer::new().render(scene, &opts).unwrap();
-        PORTABLE.with(|p| p.set(false));
+        CAP.with(|c| c.set(Isa::Avx512));
         img.as_rgba().to_vec()
     }
 
-    /// The AVX2 build (gathers, movemasks, 256-bit lanes) and the portable
-    /// one give the same bits. Meaningful where the CPU has AVX2, as on the
-    /// machines this was written on; elsewhere both runs are portable.
+    /// The AVX2 build (gathers, movemasks, 256-bit lanes), the AVX-512 one
+    /// and the portable one give the same bits. Meaningful where the CPU
+    /// has them, as on the machines this was written on (AVX-512); a build
+    /// the CPU lacks falls back to the next narrower one.
     #[test]
-    fn avx2_and_portable_builds_agree_bit_for_bit() {
+    fn every_build_agrees_bit_for_bit() {
+        eprintln!("widest build on this CPU: {:?}", Isa::best());
         let glossy = Scene::with_object(Object::new(uv_sphere(48, 24).unwrap()));
         let mut mixed = Scene::with_object(
             Object::new(torus(40, 20).unwrap())
@@ -637,9 +603,12 @@ pub(crate) mod tests {
                 Shading::Phong,
                 Shading::Exact,
             ] {
-                let (fast, portable) = (frame(&scene, mode, false), frame(&scene, mode, true));
-                let differ = fast.iter().zip(&portable).filter(|(a, b)| a != b).count();
-                assert_eq!(differ, 0, "{name}, {mode}: {differ} bytes differ");
+                let portable = frame(&scene, mode, Isa::Portable);
+                for cap in [Isa::Avx2, Isa::Avx512] {
+                    let fast = frame(&scene, mode, cap);
+                    let differ = fast.iter().zip(&portable).filter(|(a, b)| a != b).count();
+                    assert_eq!(differ, 0, "{name}, {mode}, {cap:?}: {differ} bytes differ");
+                }
             }
         }
     }

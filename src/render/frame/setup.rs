@@ -255,23 +255,15 @@ impl Stage<'_> {
         }
         let (lighting, clipper) = (self.lighting, self.clipper);
         parallel(self.threads, jobs, |(oi, first, v, s)| {
-            let (o, u) = (&scene.objects[oi], &objects[oi]);
-            let (pos, nrm) = (o.mesh.positions(), o.mesh.normals());
-            for (k, (vert, sc)) in v.iter_mut().zip(s.iter_mut()).enumerate() {
-                let (p, n) = (pos[first + k], nrm[first + k]);
-                let world = u.model.transform_point3(p.as_dvec3()).as_vec3();
-                let normal = if M::NEEDS_NORMAL {
-                    (u.normal_matrix * n).normalize_or(Vec3::Z)
-                } else {
-                    Vec3::ZERO
-                };
-                let clip = u.mvp * p.extend(1.0);
-                *vert = Vert {
-                    clip,
-                    var: M::vertex(lighting, u, world, normal, p),
-                };
-                *sc = screen_of(clip, clipper.inside(clip), wf, hf);
-            }
+            let job = VertexJob {
+                object: &scene.objects[oi],
+                uniforms: &objects[oi],
+                lighting,
+                clipper,
+                first,
+                size: (wf, hf),
+            };
+            vertices::<M>(&job, v, s);
         });
 
         // Triangle stage, in fixed chunks: reject, set up, bin.
@@ -295,21 +287,99 @@ impl Stage<'_> {
                 cull: u.cull(),
                 size: self.size,
             };
-            for (k, t) in o.mesh.triangles()[first..first + count].iter().enumerate() {
-                let v = t.map(|i| i + base);
-                let s = v.map(|i| screen[i as usize]);
-                if s.iter().any(|q| q.needs_clip) {
-                    chunk.to_clip.push((oi as u32, (first + k) as u32));
-                    continue;
-                }
-                let face = if M::NEEDS_FACE {
-                    chunk.faces.push(face_normal(verts, v, u.mirrored));
-                    chunk.faces.len() as u32 - 1
-                } else {
-                    0
-                };
-                chunk.push(&at, s, v, face);
-            }
+            let tris = &o.mesh.triangles()[first..first + count];
+            let job = SetupJob {
+                at,
+                base,
+                first,
+                tris,
+                verts,
+                screen,
+                mirrored: u.mirrored,
+            };
+            triangles::<M>(&job, chunk);
         });
+    }
+}
+
+/// One slice of an object's vertices for the vertex stage.
+pub(super) struct VertexJob<'a> {
+    object: &'a crate::scene::Object,
+    uniforms: &'a ObjectUniforms,
+    lighting: &'a Lighting,
+    clipper: &'a Clipper,
+    /// Index of the slice's first vertex in the mesh.
+    first: usize,
+    /// Viewport size.
+    size: (f32, f32),
+}
+
+builds! {
+    /// The vertex stage of one slice: clip position, varyings, window data.
+    fn vertices [M: Mode] [M]
+    (job: &VertexJob, v: &mut [Vert], s: &mut [Screen]) {
+        vertices_body::<M>(job, v, s)
+    }
+}
+
+#[inline(always)]
+fn vertices_body<M: Mode>(job: &VertexJob, v: &mut [Vert], s: &mut [Screen]) {
+    let (o, u, first) = (job.object, job.uniforms, job.first);
+    let (pos, nrm) = (o.mesh.positions(), o.mesh.normals());
+    for (k, (vert, sc)) in v.iter_mut().zip(s.iter_mut()).enumerate() {
+        let (p, n) = (pos[first + k], nrm[first + k]);
+        let world = u.model.transform_point3(p.as_dvec3()).as_vec3();
+        let normal = if M::NEEDS_NORMAL {
+            (u.normal_matrix * n).normalize_or(Vec3::Z)
+        } else {
+            Vec3::ZERO
+        };
+        let clip = u.mvp * p.extend(1.0);
+        *vert = Vert {
+            clip,
+            var: M::vertex(job.lighting, u, world, normal, p),
+        };
+        *sc = screen_of(clip, job.clipper.inside(clip), job.size.0, job.size.1);
+    }
+}
+
+/// One chunk of an object's triangles for the triangle stage.
+pub(super) struct SetupJob<'a> {
+    at: Placement,
+    /// The object's first vertex in the frame's vertex arrays.
+    base: u32,
+    /// Index of the chunk's first triangle in the mesh.
+    first: usize,
+    tris: &'a [[u32; 3]],
+    verts: &'a [Vert],
+    screen: &'a [Screen],
+    mirrored: bool,
+}
+
+builds! {
+    /// The triangle stage of one chunk: reject, set up, bin (and list the
+    /// triangles that need clipping).
+    fn triangles [M: Mode] [M]
+    (job: &SetupJob, chunk: &mut Chunk) {
+        triangles_body::<M>(job, chunk)
+    }
+}
+
+#[inline(always)]
+fn triangles_body<M: Mode>(job: &SetupJob, chunk: &mut Chunk) {
+    for (k, t) in job.tris.iter().enumerate() {
+        let v = t.map(|i| i + job.base);
+        let s = v.map(|i| job.screen[i as usize]);
+        if s.iter().any(|q| q.needs_clip) {
+            chunk.to_clip.push((job.at.object, (job.first + k) as u32));
+            continue;
+        }
+        let face = if M::NEEDS_FACE {
+            chunk.faces.push(face_normal(job.verts, v, job.mirrored));
+            chunk.faces.len() as u32 - 1
+        } else {
+            0
+        };
+        chunk.push(&job.at, s, v, face);
     }
 }
