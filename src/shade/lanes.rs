@@ -178,6 +178,42 @@ pub(crate) fn movemask<const AVX2: bool>(m: [u32; LANES]) -> u32 {
         .fold(0, |acc, (l, &x)| acc | ((x >> 31) << l))
 }
 
+/// Eight lanes of a mask, all ones or all zeros per lane.
+#[derive(Clone, Copy)]
+#[repr(C, align(32))]
+pub(crate) struct Mask(pub [u32; LANES]);
+
+impl Mask {
+    /// The lanes of `v` equal to `x`, and the same as bits (lane `l` as
+    /// bit `l`). `AVX2` (set only where the CPU has it) makes it a compare
+    /// and a movemask: the compiler's own rendering of the array version
+    /// took a dozen mask shuffles.
+    #[inline(always)]
+    pub(crate) fn equal<const AVX2: bool>(v: [u32; LANES], x: u32) -> (Mask, u32) {
+        #[cfg(target_arch = "x86_64")]
+        if AVX2 {
+            // SAFETY: `AVX2` is only set where the CPU has AVX2.
+            return unsafe { x86::equal(v, x) };
+        }
+        let m = Mask(v.map(|i| if i == x { u32::MAX } else { 0 }));
+        (m, movemask::<false>(m.0))
+    }
+
+    /// `a` where the mask is set, else `b`.
+    #[inline(always)]
+    pub(crate) fn select<const AVX2: bool>(self, a: F8, b: F8) -> F8 {
+        #[cfg(target_arch = "x86_64")]
+        if AVX2 {
+            // SAFETY: `AVX2` is only set where the CPU has AVX2.
+            return unsafe { x86::select(self, a, b) };
+        }
+        // Bitwise, so that it vectorizes.
+        F8(std::array::from_fn(|i| {
+            f32::from_bits((a.0[i].to_bits() & self.0[i]) | (b.0[i].to_bits() & !self.0[i]))
+        }))
+    }
+}
+
 /// `table[idx[l]]` for every lane; `AVX2` (set only where the CPU has it)
 /// makes it one gather instruction.
 ///
@@ -195,8 +231,36 @@ pub(crate) unsafe fn gather<const AVX2: bool>(table: &[u32], idx: [u32; LANES]) 
 
 #[cfg(target_arch = "x86_64")]
 mod x86 {
-    use super::LANES;
+    use super::{Mask, F8, LANES};
     use std::arch::x86_64::*;
+
+    #[inline]
+    #[target_feature(enable = "avx2")]
+    pub(super) unsafe fn equal(v: [u32; LANES], x: u32) -> (Mask, u32) {
+        let mut out = Mask([0; LANES]);
+        // SAFETY: unaligned loads and stores of eight u32s that exist.
+        unsafe {
+            let v = _mm256_loadu_si256(v.as_ptr().cast());
+            let m = _mm256_cmpeq_epi32(v, _mm256_set1_epi32(x as i32));
+            _mm256_store_si256(out.0.as_mut_ptr().cast(), m);
+            (out, _mm256_movemask_ps(_mm256_castsi256_ps(m)) as u32)
+        }
+    }
+
+    #[inline]
+    #[target_feature(enable = "avx2")]
+    pub(super) unsafe fn select(m: Mask, a: F8, b: F8) -> F8 {
+        let mut out = F8([0.0; LANES]);
+        // SAFETY: aligned loads and stores of eight-lane values that exist
+        // (both types are 32-byte aligned).
+        unsafe {
+            let m = _mm256_load_ps(m.0.as_ptr().cast());
+            let a = _mm256_load_ps(a.0.as_ptr());
+            let b = _mm256_load_ps(b.0.as_ptr());
+            _mm256_store_ps(out.0.as_mut_ptr(), _mm256_blendv_ps(b, a, m));
+        }
+        out
+    }
 
     #[inline]
     #[target_feature(enable = "avx2")]

@@ -56,23 +56,18 @@ pub(super) fn shade_rows<M: Mode, const LOBE: u8, const AVX2: bool>(
     shaded
 }
 
-/// Perspective-correct varyings of one pixel of a triangle.
+/// Perspective-correct varyings of one pixel of triangle `id`, from its
+/// [`AttrPlanes`]: lane 0 of `shade_group`'s operations, to the bit.
 #[inline(always)]
-pub(super) fn interpolate<M: Mode>(ctx: &Ctx, tri: &Tri, x: i32, y: i32) -> Varyings {
-    let e = tri.planes.at(x, y);
-    // Screen barycentrics are e_i / area; the area cancels in the
-    // perspective normalization.
-    let q = [
-        e[0] as f32 * tri.inv_w[0],
-        e[1] as f32 * tri.inv_w[1],
-        e[2] as f32 * tri.inv_w[2],
-    ];
-    let inv = 1.0 / (q[0] + q[1] + q[2]);
-    let bary = q.map(|qi| qi * inv);
-    let [a, b, c] = tri.v.map(|i| &ctx.verts[i as usize].var);
+pub(super) fn interpolate<M: Mode>(ctx: &Ctx, id: u32, tri: &Tri, x: i32, y: i32) -> Varyings {
+    let planes = ctx.planes(id, tri);
+    let p = &*planes;
+    let row = p.row(y as f32 + 0.5 - tri.y0);
+    let t = (x as f32 + 0.0) + 0.5 - tri.x0;
+    let inv = 1.0 / (row[D] + p.a[D] * t);
     let mut var: Varyings = [0.0; MAX_VARYINGS];
-    for k in 0..M::NVAR {
-        var[k] = bary[0] * a[k] + bary[1] * b[k] + bary[2] * c[k];
+    for (k, v) in var.iter_mut().enumerate().take(M::NVAR) {
+        *v = (row[k] + p.a[k] * t) * inv;
     }
     var
 }
@@ -86,7 +81,7 @@ pub(super) fn shade_one<M: Mode, const LOBE: u8>(
     x: i32,
     y: i32,
 ) -> [u8; 4] {
-    let v = interpolate::<M>(ctx, tri, x, y);
+    let v = interpolate::<M>(ctx, id, tri, x, y);
     let f = if M::NEEDS_FACE {
         ctx.face(id, tri)
     } else {
@@ -110,20 +105,6 @@ pub(super) fn fragment<M: Mode, R: Real, const LOBE: u8>(
         fragment_dyn::<M, R>(ctx.lighting, o, v, face)
     } else {
         M::fragment::<R, LOBE>(ctx.lighting, o, v, face)
-    }
-}
-
-/// Eight lanes of a mask, all ones or all zeros per lane.
-#[derive(Clone, Copy)]
-pub(super) struct Mask(pub(super) [u32; LANES]);
-
-impl Mask {
-    /// `a` where the mask is set, else `b`: bitwise, so it vectorizes.
-    #[inline(always)]
-    pub(super) fn select(self, a: F8, b: F8) -> F8 {
-        F8(std::array::from_fn(|i| {
-            f32::from_bits((a.0[i].to_bits() & self.0[i]) | (b.0[i].to_bits() & !self.0[i]))
-        }))
     }
 }
 
@@ -165,35 +146,31 @@ pub(super) fn shade_group<M: Mode, const LOBE: u8, const AVX2: bool>(
     let mut face = [F8::splat(0.0); 3];
     let mut object = NONE;
     let mut one_object = true;
+    let (xf, sy) = (x0 as f32, y as f32 + 0.5);
     while todo != 0 {
         let id = ids[todo.trailing_zeros() as usize];
-        let hit = Mask(ids.map(|i| if i == id { u32::MAX } else { 0 }));
-        let bits = movemask::<AVX2>(hit.0);
+        let (hit, bits) = Mask::equal::<AVX2>(ids, id);
         todo &= !bits;
         let whole = bits == (1 << LANES) - 1;
         let tri = ctx.tri(id);
-        // Edge values along the row: exact in f64 (they are integers below
-        // 2⁵⁰), then rounded to f32 exactly as `e as f32` rounds the i64.
-        let e = tri.planes.at(x0, y);
-        let ef: [F8; 3] =
-            std::array::from_fn(|i| F8(LANE_F64.map(|l| (e[i] + tri.planes.ex[i] * l) as f32)));
-        let q = [
-            ef[0] * F8::splat(tri.inv_w[0]),
-            ef[1] * F8::splat(tri.inv_w[1]),
-            ef[2] * F8::splat(tri.inv_w[2]),
-        ];
-        let inv = (q[0] + q[1] + q[2]).recip();
-        let bary = [q[0] * inv, q[1] * inv, q[2] * inv];
-        let [a, b, c] = tri.v.map(|i| &ctx.verts[i as usize].var);
-        for k in 0..M::NVAR {
-            let v =
-                bary[0] * F8::splat(a[k]) + bary[1] * F8::splat(b[k]) + bary[2] * F8::splat(c[k]);
-            var[k] = if whole { v } else { hit.select(v, var[k]) };
+        // The varyings' planes along the row.
+        let planes = ctx.planes(id, tri);
+        let p = &*planes;
+        let row = p.row(sy - tri.y0);
+        let t = F8(LANE_F32.map(|l| (xf + l) + 0.5 - tri.x0));
+        let inv = (F8::splat(row[D]) + F8::splat(p.a[D]) * t).recip();
+        for (k, slot) in var.iter_mut().enumerate().take(M::NVAR) {
+            let v = (F8::splat(row[k]) + F8::splat(p.a[k]) * t) * inv;
+            *slot = if whole {
+                v
+            } else {
+                hit.select::<AVX2>(v, *slot)
+            };
         }
         if M::NEEDS_FACE {
             let f = ctx.face(id, tri);
             for (slot, x) in face.iter_mut().zip([f.x, f.y, f.z]) {
-                *slot = hit.select(F8::splat(x), *slot);
+                *slot = hit.select::<AVX2>(F8::splat(x), *slot);
             }
         }
         if object == NONE {

@@ -31,7 +31,7 @@ use crate::raster::setup::{EdgePlanes, Setup, Winding};
 use crate::raster::to_fixed;
 use crate::scene::Scene;
 use crate::shade::equation::lobe;
-use crate::shade::lanes::{movemask, Real, F8, LANES, V3};
+use crate::shade::lanes::{movemask, Mask, Real, F8, LANES, V3};
 use crate::shade::{encode_srgb8, encoder, Encoder, Lighting};
 
 /// No triangle: the background.
@@ -110,6 +110,21 @@ impl Ctx<'_> {
     fn tri(&self, id: u32) -> &Tri {
         let c = self.chunk_of(id);
         &self.chunks[c].tris[id as usize - c * CHUNK]
+    }
+
+    /// The varyings of triangle `id` as planes: those set up with it, or
+    /// for a small triangle, the same computed now.
+    #[inline(always)]
+    fn planes(&self, id: u32, tri: &Tri) -> std::borrow::Cow<'_, AttrPlanes> {
+        use std::borrow::Cow;
+        if tri.attr != NONE {
+            Cow::Borrowed(&self.chunks[self.chunk_of(id)].attrs[tri.attr as usize])
+        } else {
+            Cow::Owned(AttrPlanes::new(
+                tri,
+                tri.v.map(|i| &self.verts[i as usize].var),
+            ))
+        }
     }
 
     #[inline(always)]
@@ -326,7 +341,7 @@ pub(crate) fn draw<M: Mode>(
                 cull: u.cull(),
                 size: (width, height),
             };
-            buf.chunks[last].push(&at, s, sub, face);
+            buf.chunks[last].push(&at, s, sub, face, &buf.verts);
         }
     }
 

@@ -24,6 +24,9 @@ pub(super) struct Tri {
     /// Vertex indices in the setup's canonical order.
     pub(super) v: [u32; 3],
     pub(super) inv_w: [f32; 3],
+    /// Index of its [`AttrPlanes`] in the chunk, or [`NONE`] for a small
+    /// triangle, whose planes are computed where it is shaded.
+    pub(super) attr: u32,
     /// Depth plane: z = z0 + zx·(x − x0) + zy·(y − y0), pixel units.
     pub(super) z0: f32,
     pub(super) zx: f32,
@@ -51,6 +54,8 @@ pub(super) const CHUNK: usize = 4096;
 #[derive(Default)]
 pub(super) struct Chunk {
     pub(super) tris: Vec<Tri>,
+    /// The varyings of the larger triangles as [`AttrPlanes`].
+    pub(super) attrs: Vec<AttrPlanes>,
     pub(super) faces: Vec<Vec3>,
     pub(super) bins: Vec<Vec<u32>>,
     /// Input triangles that need clipping: (object, triangle index).
@@ -60,6 +65,7 @@ pub(super) struct Chunk {
 impl Chunk {
     pub(super) fn reset(&mut self, bands: usize) {
         self.tris.clear();
+        self.attrs.clear();
         self.faces.clear();
         self.to_clip.clear();
         self.bins.resize_with(bands, Vec::new);
@@ -69,9 +75,16 @@ impl Chunk {
         }
     }
 
-    /// Sets up one (sub)triangle and bins it.
+    /// Sets up one (sub)triangle of the vertices `v` of `verts` and bins it.
     #[inline(always)]
-    pub(super) fn push(&mut self, at: &Placement, screen: [Screen; 3], v: [u32; 3], face: u32) {
+    pub(super) fn push(
+        &mut self,
+        at: &Placement,
+        screen: [Screen; 3],
+        v: [u32; 3],
+        face: u32,
+        verts: &[Vert],
+    ) {
         let Placement {
             base,
             object,
@@ -123,11 +136,12 @@ impl Chunk {
             + zy.abs() * (by1 - by0 + 2) as f32;
         // NaN (a degenerate plane) counts as steep.
         let steep = (4e-7 * spread).partial_cmp(&Z_SLACK) != Some(std::cmp::Ordering::Less);
-        let tri = Tri {
+        let mut tri = Tri {
             bbox: setup.bbox,
             planes: setup.planes(),
             v,
             inv_w: s.map(|q| q.inv_w),
+            attr: NONE,
             z0: p[0].2 as f32,
             zx,
             zy,
@@ -145,7 +159,78 @@ impl Chunk {
         for bin in &mut self.bins[b0..=b1] {
             bin.push(id);
         }
+        if (bx1 - bx0 + 1) * (by1 - by0 + 1) >= PLANES_MIN_BOX {
+            tri.attr = self.attrs.len() as u32;
+            let vars = v.map(|i| &verts[i as usize].var);
+            self.attrs.push(AttrPlanes::new(&tri, vars));
+        }
         self.tris.push(tri);
+    }
+}
+
+/// A triangle's perspective-correct varyings as planes in the pixel
+/// coordinates of its depth plane, `t = x + ½ − x0` and `s = y + ½ − y0`:
+/// lane `k` of `c + b·s + a·t` is `Nₖ = Σ qᵢ·vᵢₖ` for varying `k` and, in
+/// lane [`D`], `D = Σ qᵢ`, where `qᵢ = eᵢ/wᵢ` (the edge functions over the
+/// vertices' w) are linear on screen. A varying at a pixel is `Nₖ / D`: a
+/// few operations per varying and pixel instead of barycentrics and a sum
+/// over vertices, and the shading reads no vertex data.
+#[derive(Clone, Copy, Debug)]
+#[repr(C, align(32))]
+pub(super) struct AttrPlanes {
+    pub(super) a: [f32; LANES],
+    pub(super) b: [f32; LANES],
+    pub(super) c: [f32; LANES],
+}
+
+/// Triangles whose pixel box holds at least this many pixels get their
+/// [`AttrPlanes`] at setup. Smaller ones, seen by one or two groups of
+/// eight pixels if at all, get them computed (the same way, so the same
+/// bits) each time they are shaded. Measured, 1 thread: planes at setup
+/// for every triangle cost the 69k-triangle bunny at 512² (2 pixels per
+/// triangle) a quarter more time; planes computed at every use cost the
+/// 65k-triangle sphere at 1080p (40 pixels per triangle) a fifth more.
+pub(super) const PLANES_MIN_BOX: i32 = 24;
+
+/// The lane of [`AttrPlanes`] that holds the weight `D`.
+pub(super) const D: usize = LANES - 1;
+const _: () = assert!(MAX_VARYINGS < D);
+
+impl AttrPlanes {
+    /// The planes of a set-up triangle whose (canonical order) vertices
+    /// have the varyings `vars`, scaled so that `D` is 1 at the first
+    /// vertex. The origin is that vertex, where edges 1 and 2 vanish and
+    /// edge 0 is twice the area `2A`, so `c` is exactly its varyings (and
+    /// 1 for `D`), and the slopes are `Σ eᵢ′·qᵢ/(2A·q₀)·vᵢ`: eight-lane
+    /// arithmetic over the varyings and one division.
+    #[inline(always)]
+    pub(super) fn new(tri: &Tri, vars: [&Varyings; 3]) -> Self {
+        let (e, inv_w) = (&tri.planes, tri.inv_w);
+        // The edge functions sum to 2A everywhere (their slopes cancel).
+        let area2 = e.e0[0] + e.e0[1] + e.e0[2];
+        let k = 1.0 / (area2 as f32 * inv_w[0]);
+        let lanes = |v: &Varyings| -> [f32; LANES] {
+            let mut l = [0.0; LANES];
+            l[..MAX_VARYINGS].copy_from_slice(v);
+            l[D] = 1.0;
+            l
+        };
+        let v = vars.map(lanes);
+        let slope = |d: [f64; 3]| -> [f32; LANES] {
+            let w: [f32; 3] = std::array::from_fn(|i| d[i] as f32 * (inv_w[i] * k));
+            std::array::from_fn(|l| w[0] * v[0][l] + w[1] * v[1][l] + w[2] * v[2][l])
+        };
+        AttrPlanes {
+            a: slope(e.ex),
+            b: slope(e.ey),
+            c: v[0],
+        }
+    }
+
+    /// The row part `c + b·s` of every lane.
+    #[inline(always)]
+    pub(super) fn row(&self, s: f32) -> [f32; LANES] {
+        std::array::from_fn(|k| self.c[k] + self.b[k] * s)
     }
 }
 
@@ -380,6 +465,99 @@ fn triangles_body<M: Mode>(job: &SetupJob, chunk: &mut Chunk) {
         } else {
             0
         };
-        chunk.push(&job.at, s, v, face);
+        chunk.push(&job.at, s, v, face, job.verts);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::raster::SUBPIXEL_ONE;
+
+    /// Varyings from the planes against perspective-correct interpolation
+    /// computed independently in `f64` (screen-space barycentrics from
+    /// areas, weighted by 1/w), on random triangles at every covered pixel;
+    /// and exactly the first vertex's varyings at that vertex.
+    #[test]
+    fn planes_interpolate_perspective_correctly() {
+        let (w, h) = (160u32, 120u32);
+        let mut seed = 0x2545_f491_4f6c_dd1du64;
+        let mut rnd = move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let mut chunk = Chunk::default();
+        let (mut tested, mut pixels) = (0, 0);
+        for _ in 0..400 {
+            let verts: Vec<Vert> = (0..3)
+                .map(|_| {
+                    let cw = 0.3 + 4.0 * rnd() as f32;
+                    let (x, y, z) = (2.0 * rnd() - 1.0, 2.0 * rnd() - 1.0, rnd());
+                    let clip = glam::Vec4::new(x as f32 * cw, y as f32 * cw, z as f32 * cw, cw);
+                    Vert {
+                        clip,
+                        var: std::array::from_fn(|_| (4.0 * rnd() - 2.0) as f32),
+                    }
+                })
+                .collect();
+            let screen = [0, 1, 2].map(|i| screen_of(verts[i].clip, true, w as f32, h as f32));
+            let at = Placement {
+                base: 0,
+                object: 0,
+                mirrored: false,
+                cull: Cull::None,
+                size: (w, h),
+            };
+            chunk.reset(h.div_ceil(BAND_ROWS as u32) as usize);
+            chunk.push(&at, screen, [0, 1, 2], 0, &verts);
+            let Some(tri) = chunk.tris.first() else {
+                continue;
+            };
+            tested += 1;
+            let vars = tri.v.map(|i| &verts[i as usize].var);
+            let p = AttrPlanes::new(tri, vars);
+            assert_eq!(&p.c[..MAX_VARYINGS], &vars[0][..]);
+            assert_eq!(p.c[D], 1.0);
+            // The oracle, from the snapped window positions.
+            let one = SUBPIXEL_ONE as f64;
+            let s = tri.v.map(|i| screen[i as usize]);
+            let q = s.map(|v| (v.fixed.x as f64 / one, v.fixed.y as f64 / one));
+            let area = |a: (f64, f64), b: (f64, f64), c: (f64, f64)| {
+                (b.0 - a.0) * (c.1 - a.1) - (c.0 - a.0) * (b.1 - a.1)
+            };
+            for y in tri.bbox[1]..=tri.bbox[3] {
+                let Some((x0, x1)) = tri.planes.span(tri.bbox, y) else {
+                    continue;
+                };
+                for x in x0..=x1 {
+                    let c = (x as f64 + 0.5, y as f64 + 0.5);
+                    let l = [
+                        area(c, q[1], q[2]),
+                        area(q[0], c, q[2]),
+                        area(q[0], q[1], c),
+                    ];
+                    let wt: [f64; 3] = std::array::from_fn(|i| l[i] * s[i].inv_w as f64);
+                    let sum = wt[0] + wt[1] + wt[2];
+                    let row = p.row(y as f32 + 0.5 - tri.y0);
+                    let t = (x as f32 + 0.0) + 0.5 - tri.x0;
+                    let inv = 1.0 / (row[D] + p.a[D] * t);
+                    for k in 0..MAX_VARYINGS {
+                        let want = (0..3).map(|i| wt[i] * vars[i][k] as f64).sum::<f64>() / sum;
+                        let got = ((row[k] + p.a[k] * t) * inv) as f64;
+                        assert!(
+                            (got - want).abs() < 2e-4,
+                            "pixel ({x}, {y}), varying {k}: {got} vs {want}"
+                        );
+                    }
+                    pixels += 1;
+                }
+            }
+        }
+        assert!(
+            tested > 300 && pixels > 100_000,
+            "{tested} triangles, {pixels} pixels"
+        );
     }
 }
