@@ -34,6 +34,18 @@ pub(super) fn block_far(keys: &[u64], nrows: usize, w: usize, far: &mut [f32]) {
     }
 }
 
+/// The depth keys of triangle `t` in rows `y0..=y1` of a band, its pixel
+/// depths clamped if it is steep: what the bands and the depth pre-pass
+/// both draw.
+#[inline(always)]
+pub(super) fn raster_keys(tri: &Tri, t: u32, y0: i32, y1: i32, w: usize, keys: &mut [u64]) {
+    if tri.steep {
+        raster_steep(tri, t, y0, y1, w, keys);
+    } else {
+        raster_depth::<false>(tri, t, y0, y1, w, keys);
+    }
+}
+
 /// [`raster_depth`] with pixel depths clamped, for the rare steep
 /// triangles, out of line so that the hot loops stay as they were.
 #[cold]
@@ -102,12 +114,7 @@ pub(super) fn depth_band_body(ctx: &Ctx, b: usize, keys: &mut [u64], cols: usize
     let (y0, y1) = (y_start as i32, (y_start + nrows) as i32 - 1);
     for &ci in ctx.order {
         for &t in &ctx.chunks[ci].bins[b] {
-            let tri = ctx.tri(t);
-            if tri.steep {
-                raster_steep(tri, t, y0, y1, w, keys);
-            } else {
-                raster_depth::<false>(tri, t, y0, y1, w, keys);
-            }
+            raster_keys(ctx.tri(t), t, y0, y1, w, keys);
         }
     }
     // Cells of CELL rows: the band's rows of cells, one after another.

@@ -503,11 +503,7 @@ fn band_body<M: Mode, const LOBE: u8>(
                 }
             }
             if deferred {
-                if tri.steep {
-                    raster_steep(tri, t, y0, y1, w, keys);
-                } else {
-                    raster_depth::<false>(tri, t, y0, y1, w, keys);
-                }
+                raster_keys(tri, t, y0, y1, w, keys);
                 continue;
             }
             tri.planes.for_each_span(tri.bbox, y0, y1, |y, xa, xb| {
