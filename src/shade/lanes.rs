@@ -238,7 +238,8 @@ mod x86 {
     #[target_feature(enable = "avx2")]
     pub(super) unsafe fn equal(v: [u32; LANES], x: u32) -> (Mask, u32) {
         let mut out = Mask([0; LANES]);
-        // SAFETY: unaligned loads and stores of eight u32s that exist.
+        // SAFETY: an unaligned load of eight u32s that exist, and an
+        // aligned store into `out` (32-byte aligned).
         unsafe {
             let v = _mm256_loadu_si256(v.as_ptr().cast());
             let m = _mm256_cmpeq_epi32(v, _mm256_set1_epi32(x as i32));

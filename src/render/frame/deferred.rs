@@ -57,18 +57,12 @@ pub(super) fn shade_rows<M: Mode, const LOBE: u8, const AVX2: bool>(
 }
 
 /// Perspective-correct varyings of one pixel of triangle `id`, from its
-/// [`AttrPlanes`]: lane 0 of `shade_group`'s operations, to the bit.
+/// [`AttrPlanes`] (the same bits as `shade_group`'s).
 #[inline(always)]
 pub(super) fn interpolate<M: Mode>(ctx: &Ctx, id: u32, tri: &Tri, x: i32, y: i32) -> Varyings {
-    let planes = ctx.planes(id, tri);
-    let p = &*planes;
-    let row = p.row(y as f32 + 0.5 - tri.y0);
-    let t = (x as f32 + 0.0) + 0.5 - tri.x0;
-    let inv = 1.0 / (row[D] + p.a[D] * t);
+    let lanes = ctx.planes(id, tri).at(tri, x, y);
     let mut var: Varyings = [0.0; MAX_VARYINGS];
-    for (k, v) in var.iter_mut().enumerate().take(M::NVAR) {
-        *v = (row[k] + p.a[k] * t) * inv;
-    }
+    var[..M::NVAR].copy_from_slice(&lanes[..M::NVAR]);
     var
 }
 

@@ -174,7 +174,7 @@ impl Chunk {
 /// lane [`D`], `D = Σ qᵢ`, where `qᵢ = eᵢ/wᵢ` (the edge functions over the
 /// vertices' w) are linear on screen. A varying at a pixel is `Nₖ / D`: a
 /// few operations per varying and pixel instead of barycentrics and a sum
-/// over vertices, and the shading reads no vertex data.
+/// over vertices.
 #[derive(Clone, Copy, Debug)]
 #[repr(C, align(32))]
 pub(super) struct AttrPlanes {
@@ -201,8 +201,9 @@ impl AttrPlanes {
     /// have the varyings `vars`, scaled so that `D` is 1 at the first
     /// vertex. The origin is that vertex, where edges 1 and 2 vanish and
     /// edge 0 is twice the area `2A`, so `c` is exactly its varyings (and
-    /// 1 for `D`), and the slopes are `Σ eᵢ′·qᵢ/(2A·q₀)·vᵢ`: eight-lane
-    /// arithmetic over the varyings and one division.
+    /// 1 for `D`), and the slopes are `Σ eᵢ′·vᵢ/wᵢ` over `2A/w₀` (`eᵢ′` the
+    /// edge's slope in x or y): eight-lane arithmetic over the varyings and
+    /// one division.
     #[inline(always)]
     pub(super) fn new(tri: &Tri, vars: [&Varyings; 3]) -> Self {
         let (e, inv_w) = (&tri.planes, tri.inv_w);
@@ -231,6 +232,18 @@ impl AttrPlanes {
     #[inline(always)]
     pub(super) fn row(&self, s: f32) -> [f32; LANES] {
         std::array::from_fn(|k| self.c[k] + self.b[k] * s)
+    }
+
+    /// Every lane at the centre of pixel `(x, y)` of triangle `tri`, over
+    /// `D` (so lane [`D`] is about 1): one pixel of `shade_group`'s
+    /// eight-lane operations, to the bit.
+    #[inline(always)]
+    pub(super) fn at(&self, tri: &Tri, x: i32, y: i32) -> [f32; LANES] {
+        let row = self.row(y as f32 + 0.5 - tri.y0);
+        // `+ 0.0` is the lane offset of the eight-lane form (exact).
+        let t = (x as f32 + 0.0) + 0.5 - tri.x0;
+        let inv = 1.0 / (row[D] + self.a[D] * t);
+        std::array::from_fn(|k| (row[k] + self.a[k] * t) * inv)
     }
 }
 
@@ -540,12 +553,10 @@ mod tests {
                     ];
                     let wt: [f64; 3] = std::array::from_fn(|i| l[i] * s[i].inv_w as f64);
                     let sum = wt[0] + wt[1] + wt[2];
-                    let row = p.row(y as f32 + 0.5 - tri.y0);
-                    let t = (x as f32 + 0.0) + 0.5 - tri.x0;
-                    let inv = 1.0 / (row[D] + p.a[D] * t);
+                    let got = p.at(tri, x, y);
                     for k in 0..MAX_VARYINGS {
                         let want = (0..3).map(|i| wt[i] * vars[i][k] as f64).sum::<f64>() / sum;
-                        let got = ((row[k] + p.a[k] * t) * inv) as f64;
+                        let got = got[k] as f64;
                         assert!(
                             (got - want).abs() < 2e-4,
                             "pixel ({x}, {y}), varying {k}: {got} vs {want}"
