@@ -112,8 +112,9 @@ pub struct Skips {
     /// lies wholly behind what the nearest object drew (its depth is
     /// rasterized first into a coarse bound).
     pub hidden_objects: bool,
-    /// Skip the specular power for eight pixels at once where all of them
-    /// are so far from the highlight that it is exactly 0.
+    /// Skip the specular power for eight pixels at once where, in all of
+    /// them, it is exactly 0, or so small that adding it to the diffuse
+    /// term would change no bit of it, or the light is behind the surface.
     pub dark_specular: bool,
 }
 

@@ -29,6 +29,9 @@ pub(crate) trait Real:
     fn pow01(self, e: f32) -> Self;
     /// Whether every lane is below `c`.
     fn all_below(self, c: f32) -> bool;
+    /// Whether in every lane the specular term `ks·self^e` cannot change
+    /// the diffuse term it is added to (see [`absorbed`]).
+    fn all_absorbed(self, k: Self, ndl: Self, e: f32, log2_ks: f32) -> bool;
 }
 
 impl Real for f32 {
@@ -75,6 +78,10 @@ impl Real for f32 {
     #[inline(always)]
     fn all_below(self, c: f32) -> bool {
         self < c
+    }
+    #[inline(always)]
+    fn all_absorbed(self, k: Self, ndl: Self, e: f32, log2_ks: f32) -> bool {
+        absorbed(self, k, ndl, e, log2_ks)
     }
 }
 
@@ -161,6 +168,21 @@ impl Real for F8 {
     fn all_below(self, c: f32) -> bool {
         // No short cut per lane: one comparison of all eight.
         self.0.iter().fold(true, |all, &x| all & (x < c))
+    }
+    #[inline(always)]
+    fn all_absorbed(self, k: Self, ndl: Self, e: f32, log2_ks: f32) -> bool {
+        // The margins lane by lane, then one comparison of all eight (a
+        // fold over `absorbed` itself stays scalar).
+        let mut t = [0.0f32; LANES];
+        for ((t, &x), &k) in t.iter_mut().zip(&self.0).zip(&k.0) {
+            *t = absorbed_margin(x, k, e, log2_ks);
+        }
+        let mut all = true;
+        for (&t, &ndl) in t.iter().zip(&ndl.0) {
+            let lit = ndl > 0.0;
+            all &= !lit | (t < 0.0);
+        }
+        all
     }
 }
 
@@ -412,6 +434,39 @@ pub(crate) fn pow01(x: f32, e: f32) -> f32 {
     } else {
         r
     }
+}
+
+/// Whether adding `ks·pow01(x, e)` to an `f32` of at least `k` leaves it
+/// unchanged, or the light is behind the surface (`ndl ≤ 0`, where the
+/// term is dropped): then computing the term would change no bit.
+///
+/// `x` in [0, 1], `e ≥ 0`, `log2_ks ≥ log₂ ks` (+∞ never holds). A sum
+/// `k + s` with `0 ≤ s` below half of `k`'s unit in the last place rounds
+/// back to `k`, and that half is at least `2^(E−24)` for `E` the exponent
+/// of `k`. So it suffices that `log₂ ks + e·log₂ x < E − 25`, a bit of
+/// margin for [`pow01`]'s error (3·10⁻⁶ relative) and this bound's
+/// rounding. `log₂ x` is bounded from above without a logarithm: its
+/// exponent plus the tangent of `log₂ m` at `m = 1.5` (`log₂` is concave),
+/// at most 0.11 above it. A subnormal or zero `k` reads as `E = −127`, which
+/// holds only where the term would be 0 anyway.
+#[inline(always)]
+pub(crate) fn absorbed(x: f32, k: f32, ndl: f32, e: f32, log2_ks: f32) -> bool {
+    let lit = ndl > 0.0;
+    !lit | (absorbed_margin(x, k, e, log2_ks) < 0.0)
+}
+
+/// `log₂ ks + e·log₂ x − (E − 25)` of [`absorbed`], `log₂ x` bounded above:
+/// negative where the term cannot change `k`.
+#[inline(always)]
+fn absorbed_margin(x: f32, k: f32, e: f32, log2_ks: f32) -> f32 {
+    const LOG2_1_5: f32 = 0.584_962_5;
+    const SLOPE: f32 = std::f32::consts::LOG2_E / 1.5;
+    let xb = x.to_bits();
+    let ex = ((xb >> 23) as i32 - 127) as f32;
+    let m = f32::from_bits((xb & 0x007f_ffff) | 0x3f80_0000);
+    let log2x_up = ex + (LOG2_1_5 + (m - 1.5) * SLOPE);
+    let ek = (((k.to_bits() >> 23) & 0xff) as i32 - 127) as f32;
+    log2_ks + e * log2x_up - (ek - 25.0)
 }
 
 /// A bound below which [`pow01`]`(x, e)` is exactly 0: the result flushes

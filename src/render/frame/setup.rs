@@ -51,7 +51,11 @@ pub(super) const CHUNK: usize = 4096;
 /// The set-up triangles of one chunk of input triangles, binned per band.
 /// Triangle `k` of chunk `c` has the id `c·CHUNK + k` in the visibility
 /// buffer; the last chunk holds the clipped triangles.
+///
+/// Aligned to two cache lines: threads set up neighbouring chunks at the
+/// same time, and every push writes a length held in the chunk itself.
 #[derive(Default)]
+#[repr(align(128))]
 pub(super) struct Chunk {
     pub(super) tris: Vec<Tri>,
     /// The varyings of the larger triangles as [`AttrPlanes`].
