@@ -100,8 +100,9 @@ fn last_at_most(n: f64, d: f64) -> f64 {
 }
 
 /// A triangle's edge functions at pixel centres as planes in pixel
-/// indices, `E_i(x, y) = ex[i]·x + ey[i]·y + e0[i]`, with the fill rule's
-/// `bias`. The values are the integers of [`Edge::eval`] held in `f64`:
+/// indices, less the fill rule's bias: `E_i(x, y) = ex[i]·x + ey[i]·y +
+/// e0[i]`, and a pixel is inside where all three are at least 0. The
+/// values are the integers of [`Edge::eval`] minus the bias, held in `f64`:
 /// exact (below 2⁵⁰ in the guard band), and free of 64-bit integer
 /// multiplies, which SIMD lacks.
 #[derive(Debug, Clone, Copy)]
@@ -109,11 +110,21 @@ pub(crate) struct EdgePlanes {
     pub ex: [f64; 3],
     pub ey: [f64; 3],
     pub e0: [f64; 3],
-    pub bias: [f64; 3],
 }
 
 impl EdgePlanes {
-    /// The three edge values at the centre of pixel `(x, y)`.
+    /// Twice the triangle's area in fixed-point units squared (the edge
+    /// functions' sum, the same everywhere), as the cross product of two
+    /// edges. Exact: the slopes are `ONE·a` with `|a| < 2²⁵`, so each
+    /// product is an integer below 2⁵⁰ times `ONE²`.
+    #[inline(always)]
+    pub fn area2(&self) -> f64 {
+        let one2 = (SUBPIXEL_ONE * SUBPIXEL_ONE) as f64;
+        (self.ex[1] * self.ey[2] - self.ex[2] * self.ey[1]) / one2
+    }
+
+    /// The three edge values (less their bias) at the centre of pixel
+    /// `(x, y)`: inside where all are at least 0.
     #[inline(always)]
     pub fn at(&self, x: i32, y: i32) -> [f64; 3] {
         let (x, y) = (x as f64, y as f64);
@@ -126,8 +137,8 @@ impl EdgePlanes {
     pub fn span(&self, bbox: [i32; 4], y: i32) -> Option<(i32, i32)> {
         let (mut x0, mut x1) = (bbox[0] as f64, bbox[2] as f64);
         for i in 0..3 {
-            // Need ex·x ≥ n with n = bias − (ey·y + e0).
-            let n = self.bias[i] - (self.ey[i] * y as f64 + self.e0[i]);
+            // Need ex·x ≥ n with n = −(ey·y + e0).
+            let n = -(self.ey[i] * y as f64 + self.e0[i]);
             let d = self.ex[i];
             if d > 0.0 {
                 x0 = x0.max(first_at_least(n, d));
@@ -177,7 +188,7 @@ impl Setup {
     /// Sets up a triangle from snapped window positions (y down). Returns
     /// `None` for zero area or when no pixel centre of the viewport can be
     /// covered, else the setup and the on-screen winding of the input order.
-    #[inline]
+    #[inline(always)]
     pub fn new(v: [I64Vec2; 3], width: u32, height: u32) -> Option<(Setup, Winding)> {
         let cross = (v[1] - v[0]).perp_dot(v[2] - v[0]);
         if cross == 0 {
@@ -226,11 +237,18 @@ impl Setup {
     /// The edge functions as exact `f64` planes in pixel indices.
     pub(crate) fn planes(&self) -> EdgePlanes {
         let (one, half) = (SUBPIXEL_ONE, SUBPIXEL_ONE / 2);
+        // In the guard band |a|, |b| < 2²⁵ (differences of coordinates
+        // within ±2^23.1 fixed-point units), which `area2` relies on.
+        debug_assert!(self
+            .edges
+            .iter()
+            .all(|e| e.a.abs() < 1 << 25 && e.b.abs() < 1 << 25));
         EdgePlanes {
             ex: self.edges.map(|e| (e.a * one) as f64),
             ey: self.edges.map(|e| (e.b * one) as f64),
-            e0: self.edges.map(|e| ((e.a + e.b) * half + e.c) as f64),
-            bias: self.edges.map(|e| e.bias as f64),
+            e0: self
+                .edges
+                .map(|e| ((e.a + e.b) * half + e.c - e.bias) as f64),
         }
     }
 

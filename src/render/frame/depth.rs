@@ -132,7 +132,7 @@ pub(super) const SMALL: i32 = 16;
 /// Depth keys of a narrow triangle in rows `y0..=y1` of a band (`keys`
 /// holds the band's rows of `w` keys, padded by eight): per row, the three
 /// edge functions on eight pixels at once, exact in `f64` (integers below
-/// 2⁵⁰), with the fill rule's bias, so exactly the pixels of
+/// 2⁵⁰) and less the fill rule's bias, so exactly the pixels of
 /// [`Setup::span`] pass.
 #[inline(always)]
 pub(super) fn raster_small<const N: usize, const CLAMP: bool>(
@@ -144,7 +144,7 @@ pub(super) fn raster_small<const N: usize, const CLAMP: bool>(
     keys: &mut [u64],
 ) {
     let [bx0, by0, bx1, by1] = tri.bbox;
-    let bias = tri.planes.bias;
+    let ex = tri.planes.ex;
     for y in y0.max(by0)..=y1.min(by1) {
         let row = (y - y0) as usize * w;
         let zr = tri.z0 + tri.zy * (y as f32 + 0.5 - tri.y0);
@@ -155,9 +155,9 @@ pub(super) fn raster_small<const N: usize, const CLAMP: bool>(
             let inside: [bool; N] = std::array::from_fn(|l| {
                 let lf = LANE_F64[l];
                 (lf <= last)
-                    & (e[0] + tri.planes.ex[0] * lf >= bias[0])
-                    & (e[1] + tri.planes.ex[1] * lf >= bias[1])
-                    & (e[2] + tri.planes.ex[2] * lf >= bias[2])
+                    & (e[0] + ex[0] * lf >= 0.0)
+                    & (e[1] + ex[1] * lf >= 0.0)
+                    & (e[2] + ex[2] * lf >= 0.0)
             });
             let z: [f32; N] =
                 std::array::from_fn(|l| zr + tri.zx * ((x as f32 + LANE_F32[l]) + 0.5 - tri.x0));

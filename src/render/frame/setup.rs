@@ -211,8 +211,7 @@ impl AttrPlanes {
     #[inline(always)]
     pub(super) fn new(tri: &Tri, vars: [&Varyings; 3]) -> Self {
         let (e, inv_w) = (&tri.planes, tri.inv_w);
-        // The edge functions sum to 2A everywhere (their slopes cancel).
-        let area2 = e.e0[0] + e.e0[1] + e.e0[2];
+        let area2 = e.area2();
         let k = 1.0 / (area2 as f32 * inv_w[0]);
         let lanes = |v: &Varyings| -> [f32; LANES] {
             let mut l = [0.0; LANES];
