@@ -113,8 +113,8 @@ pub(super) fn depth_band_body(ctx: &Ctx, b: usize, keys: &mut [u64], cols: usize
     keys.fill(CLEAR_KEY);
     let (y0, y1) = (y_start as i32, (y_start + nrows) as i32 - 1);
     for &ci in ctx.order {
-        for &t in &ctx.chunks[ci].bins[b] {
-            raster_keys(ctx.tri(t), t, y0, y1, w, keys);
+        for (t, tri) in ctx.binned(ci, b) {
+            raster_keys(tri, t, y0, y1, w, keys);
         }
     }
     // Cells of CELL rows: the band's rows of cells, one after another.
