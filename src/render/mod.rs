@@ -100,7 +100,8 @@ pub struct Skips {
     /// Shade each pixel once, after visibility (a visibility buffer),
     /// instead of every fragment that passes the depth test as it is drawn.
     pub deferred_shading: bool,
-    /// Compile the fragment per material: no specular code where `ks = 0`.
+    /// Compile the fragment per material: no specular code where `ks = 0`,
+    /// and there, under directional lights only, no interpolated position.
     pub specialize_materials: bool,
     /// Fill bands without triangles with the background, with no
     /// per-pixel work.

@@ -9,9 +9,9 @@ use glam::{DAffine3, Mat3, Mat4, Vec3};
 use crate::geometry::Surface;
 use crate::raster::clip::MAX_VARYINGS;
 use crate::scene::Object;
-use crate::shade::equation::{lobe, shade_lanes};
+use crate::shade::equation::{lobe, shade_any, shade_lanes};
 use crate::shade::lanes::{Real, V3};
-use crate::shade::{shade, Lighting, SurfaceParams};
+use crate::shade::{Lighting, SurfaceParams};
 
 /// What the frame needs to know about one object.
 pub(crate) struct ObjectUniforms {
@@ -133,16 +133,26 @@ pub(crate) trait Mode: Sync {
     const NEEDS_NORMAL: bool;
     /// Whether the fragment needs the triangle's geometric normal.
     const NEEDS_FACE: bool;
+    /// Whether varyings 0..3 are the world position, which the fragment
+    /// reads only through the lighting equation: for the view vector and
+    /// point lights, so not at all without a specular lobe under
+    /// directional lights.
+    const WORLD_FIRST: bool = false;
 
-    /// Varyings of a vertex from its world position, unit world normal
-    /// (zero when `NEEDS_NORMAL` is false) and object-space position.
-    fn vertex(
+    /// Whether the vertex stage shades (so that it pays to run
+    /// [`vertex`](Mode::vertex) on eight vertices at once).
+    const SHADES_VERTICES: bool = false;
+
+    /// Varyings of one vertex or eight ([`Real`]), as two triples, from
+    /// the world position, unit world normal (zero when `NEEDS_NORMAL` is
+    /// false) and object-space position.
+    fn vertex<R: Real>(
         l: &Lighting,
         o: &ObjectUniforms,
-        world: Vec3,
-        normal: Vec3,
-        object: Vec3,
-    ) -> Varyings;
+        world: V3<R>,
+        normal: V3<R>,
+        object: V3<R>,
+    ) -> [V3<R>; 2];
 
     /// Linear colour of one pixel or eight ([`Real`]), clamped, from
     /// interpolated varyings. `LOBE` agrees with `o.lobe`.
@@ -168,11 +178,6 @@ fn mat3_mul<R: Real>(m: &Mat3, v: V3<R>) -> V3<R> {
         .add(V3::splat(m.z_axis).scale(v.z))
 }
 
-#[inline(always)]
-fn pack(a: Vec3, b: Vec3) -> Varyings {
-    [a.x, a.y, a.z, b.x, b.y, b.z]
-}
-
 /// One normal per triangle, the equation per pixel at the interpolated point.
 pub(crate) struct Flat;
 /// The equation per vertex, linear colours interpolated.
@@ -183,11 +188,18 @@ pub(crate) struct Phong;
 pub(crate) struct Exact;
 
 impl Mode for Flat {
+    const WORLD_FIRST: bool = true;
     const NVAR: usize = 3;
     const NEEDS_NORMAL: bool = false;
     const NEEDS_FACE: bool = true;
-    fn vertex(_: &Lighting, _: &ObjectUniforms, world: Vec3, _: Vec3, _: Vec3) -> Varyings {
-        pack(world, Vec3::ZERO)
+    fn vertex<R: Real>(
+        _: &Lighting,
+        _: &ObjectUniforms,
+        world: V3<R>,
+        _: V3<R>,
+        _: V3<R>,
+    ) -> [V3<R>; 2] {
+        [world, V3::splat(Vec3::ZERO)]
     }
     #[inline(always)]
     fn fragment<R: Real, const LOBE: u8>(
@@ -204,8 +216,18 @@ impl Mode for Gouraud {
     const NVAR: usize = 3;
     const NEEDS_NORMAL: bool = true;
     const NEEDS_FACE: bool = false;
-    fn vertex(l: &Lighting, o: &ObjectUniforms, world: Vec3, normal: Vec3, _: Vec3) -> Varyings {
-        pack(shade(&o.params, l, world, normal), Vec3::ZERO)
+    const SHADES_VERTICES: bool = true;
+    fn vertex<R: Real>(
+        l: &Lighting,
+        o: &ObjectUniforms,
+        world: V3<R>,
+        normal: V3<R>,
+        _: V3<R>,
+    ) -> [V3<R>; 2] {
+        [
+            shade_any(&o.params, l, world, normal),
+            V3::splat(Vec3::ZERO),
+        ]
     }
     #[inline(always)]
     fn fragment<R: Real, const LOBE: u8>(
@@ -219,11 +241,18 @@ impl Mode for Gouraud {
 }
 
 impl Mode for Phong {
+    const WORLD_FIRST: bool = true;
     const NVAR: usize = 6;
     const NEEDS_NORMAL: bool = true;
     const NEEDS_FACE: bool = false;
-    fn vertex(_: &Lighting, _: &ObjectUniforms, world: Vec3, normal: Vec3, _: Vec3) -> Varyings {
-        pack(world, normal)
+    fn vertex<R: Real>(
+        _: &Lighting,
+        _: &ObjectUniforms,
+        world: V3<R>,
+        normal: V3<R>,
+        _: V3<R>,
+    ) -> [V3<R>; 2] {
+        [world, normal]
     }
     #[inline(always)]
     fn fragment<R: Real, const LOBE: u8>(
@@ -239,11 +268,18 @@ impl Mode for Phong {
 }
 
 impl Mode for Exact {
+    const WORLD_FIRST: bool = true;
     const NVAR: usize = 6;
     const NEEDS_NORMAL: bool = false;
     const NEEDS_FACE: bool = false;
-    fn vertex(_: &Lighting, _: &ObjectUniforms, world: Vec3, _: Vec3, object: Vec3) -> Varyings {
-        pack(world, object)
+    fn vertex<R: Real>(
+        _: &Lighting,
+        _: &ObjectUniforms,
+        world: V3<R>,
+        _: V3<R>,
+        object: V3<R>,
+    ) -> [V3<R>; 2] {
+        [world, object]
     }
     #[inline(always)]
     fn fragment<R: Real, const LOBE: u8>(
@@ -277,8 +313,14 @@ impl Mode for Coverage {
     const NVAR: usize = 0;
     const NEEDS_NORMAL: bool = false;
     const NEEDS_FACE: bool = false;
-    fn vertex(_: &Lighting, _: &ObjectUniforms, _: Vec3, _: Vec3, _: Vec3) -> Varyings {
-        [0.0; MAX_VARYINGS]
+    fn vertex<R: Real>(
+        _: &Lighting,
+        _: &ObjectUniforms,
+        _: V3<R>,
+        _: V3<R>,
+        _: V3<R>,
+    ) -> [V3<R>; 2] {
+        [V3::splat(Vec3::ZERO); 2]
     }
     #[inline(always)]
     fn fragment<R: Real, const LOBE: u8>(

@@ -44,6 +44,14 @@ impl Lighting {
             eye: scene.camera.eye.as_vec3(),
         }
     }
+
+    /// Whether every light is directional: then the equation without a
+    /// specular lobe does not read the surface point.
+    pub(crate) fn all_directional(&self) -> bool {
+        self.lights
+            .iter()
+            .all(|l| matches!(l, LightF::Directional { .. }))
+    }
 }
 
 /// The per-material part of the equation, premultiplied.
@@ -116,7 +124,7 @@ pub(crate) mod lobe {
 }
 
 impl SurfaceParams {
-    /// The lobe constant for [`shade_lobe`].
+    /// The lobe constant for [`shade_lanes`].
     pub(crate) fn lobe(&self) -> u8 {
         match (self.has_specular(), self.model) {
             (false, _) => lobe::NONE,
@@ -129,23 +137,22 @@ impl SurfaceParams {
 /// The linear colour at world point `p` with unit normal `n`, clamped to
 /// [0, 1] per channel.
 pub fn shade(s: &SurfaceParams, lighting: &Lighting, p: Vec3, n: Vec3) -> Vec3 {
-    match s.lobe() {
-        lobe::NONE => shade_lobe::<{ lobe::NONE }>(s, lighting, p, n),
-        lobe::PHONG => shade_lobe::<{ lobe::PHONG }>(s, lighting, p, n),
-        _ => shade_lobe::<{ lobe::BLINN }>(s, lighting, p, n),
-    }
+    shade_any::<f32>(s, lighting, V3::from_vec3(p), V3::from_vec3(n)).vec3()
 }
 
-/// [`shade`] with the lobe fixed at compile time. `LOBE` must agree with
-/// `s.lobe()` (the caller picks the instantiation from it).
+/// [`shade`] on one lane or eight, the lobe chosen at run time.
 #[inline(always)]
-pub(crate) fn shade_lobe<const LOBE: u8>(
+pub(crate) fn shade_any<R: Real>(
     s: &SurfaceParams,
     lighting: &Lighting,
-    p: Vec3,
-    n: Vec3,
-) -> Vec3 {
-    shade_lanes::<f32, LOBE>(s, lighting, V3::from_vec3(p), V3::from_vec3(n)).vec3()
+    p: V3<R>,
+    n: V3<R>,
+) -> V3<R> {
+    match s.lobe() {
+        lobe::NONE => shade_lanes::<R, { lobe::NONE }>(s, lighting, p, n),
+        lobe::PHONG => shade_lanes::<R, { lobe::PHONG }>(s, lighting, p, n),
+        _ => shade_lanes::<R, { lobe::BLINN }>(s, lighting, p, n),
+    }
 }
 
 /// The equation on one pixel or eight at once ([`Real`]): the single

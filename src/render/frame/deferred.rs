@@ -141,6 +141,9 @@ pub(super) fn shade_group<M: Mode, const LOBE: u8, const AVX2: bool>(
     let mut object = NONE;
     let mut one_object = true;
     let (xf, sy) = (x0 as f32, y as f32 + 0.5);
+    // Without a specular lobe under directional lights the position is
+    // not read: it stays 0.
+    let skip_world = LOBE == lobe::NONE && M::WORLD_FIRST && ctx.skip_world;
     while todo != 0 {
         let id = ids[todo.trailing_zeros() as usize];
         let (hit, bits) = Mask::equal::<AVX2>(ids, id);
@@ -154,6 +157,9 @@ pub(super) fn shade_group<M: Mode, const LOBE: u8, const AVX2: bool>(
         let t = F8(LANE_F32.map(|l| (xf + l) + 0.5 - tri.x0));
         let inv = (F8::splat(row[D]) + F8::splat(p.a[D]) * t).recip();
         for (k, slot) in var.iter_mut().enumerate().take(M::NVAR) {
+            if skip_world && k < 3 {
+                continue;
+            }
             let v = (F8::splat(row[k]) + F8::splat(p.a[k]) * t) * inv;
             *slot = if whole {
                 v

@@ -96,6 +96,9 @@ struct Ctx<'a> {
     background: [u8; 4],
     srgb: Encoder,
     skips: super::Skips,
+    /// Skip interpolating the world position where the fragment has no
+    /// specular lobe ([`Mode::WORLD_FIRST`]): every light is directional.
+    skip_world: bool,
     /// Per chunk: already in the keys of bands that start from
     /// [`FrameBuffers::drawn`].
     predrawn: &'a [bool],
@@ -118,14 +121,12 @@ impl Ctx<'_> {
     /// The triangles of chunk `ci` binned to band `b`, with their ids,
     /// each prefetched [`PREFETCH`] triangles ahead.
     #[inline(always)]
-    fn binned(&self, ci: usize, b: usize) -> impl Iterator<Item = (u32, &Tri)> + '_ {
-        let bin = &self.chunks[ci].bins[b];
-        bin.iter().enumerate().map(move |(i, &t)| {
-            if let Some(&ahead) = bin.get(i + PREFETCH) {
-                prefetch(self.tri(ahead));
-            }
-            (t, self.tri(t))
-        })
+    fn binned(&self, ci: usize, b: usize) -> Binned<'_> {
+        Binned {
+            ctx: self,
+            bin: &self.chunks[ci].bins[b],
+            next: 0,
+        }
     }
 
     /// The varyings of triangle `id` as planes: those set up with it, or
@@ -170,6 +171,28 @@ pub(super) fn prefetch<T>(r: &T) {
     }
     #[cfg(not(target_arch = "x86_64"))]
     let _ = p;
+}
+
+/// The iterator of [`Ctx::binned`] (a struct, so that its step is
+/// inlined into the band loops).
+struct Binned<'a> {
+    ctx: &'a Ctx<'a>,
+    bin: &'a [u32],
+    next: usize,
+}
+
+impl<'a> Iterator for Binned<'a> {
+    type Item = (u32, &'a Tri);
+
+    #[inline(always)]
+    fn next(&mut self) -> Option<Self::Item> {
+        let &t = self.bin.get(self.next)?;
+        if let Some(&ahead) = self.bin.get(self.next + PREFETCH) {
+            prefetch(self.ctx.tri(ahead));
+        }
+        self.next += 1;
+        Some((t, self.ctx.tri(t)))
+    }
 }
 
 /// Renders one frame with mode `M` into `rgba` (already sized).
@@ -310,6 +333,7 @@ pub(crate) fn draw<M: Mode>(
             background: [0; 4],
             srgb: encoder(),
             skips: opts.skips,
+            skip_world: false,
             predrawn: &[],
         };
         let work: Vec<_> = bound
@@ -422,6 +446,7 @@ pub(crate) fn draw<M: Mode>(
         ],
         srgb: encoder(),
         skips: opts.skips,
+        skip_world: opts.skips.specialize_materials && lighting.all_directional(),
         predrawn: &predrawn,
     };
     let shared_lobe = objects

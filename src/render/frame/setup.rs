@@ -427,20 +427,56 @@ builds! {
 fn vertices_body<M: Mode>(job: &VertexJob, v: &mut [Vert], s: &mut [Screen]) {
     let (o, u, first) = (job.object, job.uniforms, job.first);
     let (pos, nrm) = (o.mesh.positions(), o.mesh.normals());
-    for (k, (vert, sc)) in v.iter_mut().zip(s.iter_mut()).enumerate() {
-        let (p, n) = (pos[first + k], nrm[first + k]);
-        let world = u.model.transform_point3(p.as_dvec3()).as_vec3();
-        let normal = if M::NEEDS_NORMAL {
-            (u.normal_matrix * n).normalize_or(Vec3::Z)
+    // Position, clip and screen coordinates one vertex at a time; the
+    // varyings eight at a time where the mode shades vertices.
+    let batch = if M::SHADES_VERTICES { LANES } else { 1 };
+    let mut start = 0;
+    for (vs, ss) in v.chunks_mut(batch).zip(s.chunks_mut(batch)) {
+        let mut world = [Vec3::ZERO; LANES];
+        let mut normal = [Vec3::ZERO; LANES];
+        let mut object = [Vec3::ZERO; LANES];
+        for (k, (vert, sc)) in vs.iter_mut().zip(ss.iter_mut()).enumerate() {
+            let (p, n) = (pos[first + start + k], nrm[first + start + k]);
+            world[k] = u.model.transform_point3(p.as_dvec3()).as_vec3();
+            if M::NEEDS_NORMAL {
+                normal[k] = (u.normal_matrix * n).normalize_or(Vec3::Z);
+            }
+            object[k] = p;
+            vert.clip = u.mvp * p.extend(1.0);
+            *sc = screen_of(
+                vert.clip,
+                job.clipper.inside(vert.clip),
+                job.size.0,
+                job.size.1,
+            );
+        }
+        if vs.len() == LANES && LANES == batch {
+            let lanes = |a: &[Vec3; LANES]| {
+                V3::new(F8(a.map(|v| v.x)), F8(a.map(|v| v.y)), F8(a.map(|v| v.z)))
+            };
+            let [a, b] = M::vertex(
+                job.lighting,
+                u,
+                lanes(&world),
+                lanes(&normal),
+                lanes(&object),
+            );
+            for (l, vert) in vs.iter_mut().enumerate() {
+                vert.var = [a.x.0[l], a.y.0[l], a.z.0[l], b.x.0[l], b.y.0[l], b.z.0[l]];
+            }
         } else {
-            Vec3::ZERO
-        };
-        let clip = u.mvp * p.extend(1.0);
-        *vert = Vert {
-            clip,
-            var: M::vertex(job.lighting, u, world, normal, p),
-        };
-        *sc = screen_of(clip, job.clipper.inside(clip), job.size.0, job.size.1);
+            for (k, vert) in vs.iter_mut().enumerate() {
+                let [a, b] = M::vertex(
+                    job.lighting,
+                    u,
+                    V3::from_vec3(world[k]),
+                    V3::from_vec3(normal[k]),
+                    V3::from_vec3(object[k]),
+                );
+                vert.var = [a.x, a.y, a.z, b.x, b.y, b.z];
+            }
+        }
+        start += vs.len();
     }
 }
 
