@@ -30,6 +30,8 @@ pub mod raster;
 pub mod render;
 pub mod scene;
 pub mod shade;
+#[cfg(test)]
+mod test_rng;
 
 pub use error::{Error, Result};
 pub use image::Image;

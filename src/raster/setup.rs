@@ -297,11 +297,9 @@ mod tests {
             }
         }
         // Large values where f64 quotients round: still exact.
-        let mut seed = 0x9e3779b97f4a7c15u64;
+        let mut rng = crate::test_rng::XorShift::new(0x9e3779b97f4a7c15);
         for _ in 0..100_000 {
-            seed ^= seed << 13;
-            seed ^= seed >> 7;
-            seed ^= seed << 17;
+            let seed = rng.next_u64();
             let n = (seed as i64) >> 12; // |n| < 2^51
                                          // Divisors from 1 (huge quotients, where f64 rounds) to 2^33.
             let d = ((seed >> 20) & ((1 << ((seed >> 58) % 34)) - 1)) as i64 + 1;

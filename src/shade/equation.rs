@@ -278,13 +278,8 @@ mod tests {
     /// bit-identical with its specular skips on and off.
     #[test]
     fn skipping_dark_specular_changes_no_bit_of_the_colour() {
-        let mut state = 0x9e37_79b9_7f4a_7c15u64;
-        let mut next = move || {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            (state >> 40) as f32 / (1u64 << 24) as f32
-        };
+        let mut rng = crate::test_rng::XorShift::new(0x9e37_79b9_7f4a_7c15);
+        let mut next = move || rng.unit_f32();
         let mut groups = 0;
         for case in 0..400 {
             let albedo = if case % 5 == 0 {

@@ -533,13 +533,8 @@ mod tests {
     #[test]
     fn planes_interpolate_perspective_correctly() {
         let (w, h) = (160u32, 120u32);
-        let mut seed = 0x2545_f491_4f6c_dd1du64;
-        let mut rnd = move || {
-            seed ^= seed << 13;
-            seed ^= seed >> 7;
-            seed ^= seed << 17;
-            (seed >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut rng = crate::test_rng::XorShift::new(0x2545_f491_4f6c_dd1d);
+        let mut rnd = move || rng.unit_f64();
         let mut chunk = Chunk::default();
         let (mut tested, mut pixels) = (0, 0);
         for _ in 0..400 {
