@@ -450,7 +450,8 @@ fn vertices_body<M: Mode>(job: &VertexJob, v: &mut [Vert], s: &mut [Screen]) {
                 job.size.1,
             );
         }
-        if vs.len() == LANES && LANES == batch {
+        // A full batch is eight vertices only where the mode shades them.
+        if vs.len() == LANES {
             let lanes = |a: &[Vec3; LANES]| {
                 V3::new(F8(a.map(|v| v.x)), F8(a.map(|v| v.y)), F8(a.map(|v| v.z)))
             };
