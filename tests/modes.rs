@@ -4,7 +4,7 @@ mod common;
 
 use glam::{DAffine3, DQuat, DVec3};
 use shadelab::geometry::{cube, uv_sphere};
-use shadelab::{render, Cull, Error, Image, Object, RenderOptions, Scene, Shading};
+use shadelab::{render, Cull, Error, Image, Object, RenderOptions, Renderer, Scene, Shading};
 
 fn sphere_scene(s: u32, r: u32, model: DAffine3) -> Scene {
     Scene::with_object(Object::new(uv_sphere(s, r).unwrap()).with_model(model))
@@ -187,6 +187,29 @@ fn images_do_not_depend_on_the_thread_count() {
     }
 }
 
+/// One renderer, whose helper threads outlive its frames, across thread
+/// counts up and down and back: every frame equals a fresh 1-thread one.
+#[test]
+fn a_reused_renderer_gives_the_same_images_at_any_thread_count() {
+    let scene = sphere_scene(48, 24, DAffine3::IDENTITY);
+    let mut renderer = Renderer::new();
+    for mode in [Shading::Phong, Shading::Gouraud, Shading::Reference] {
+        let opts = |threads| RenderOptions {
+            threads,
+            reference_samples: 2,
+            ..RenderOptions::new(160, 120, mode)
+        };
+        let want = render(&scene, &opts(1)).unwrap();
+        for t in [4, 1, 2, 3, 2, 4] {
+            let got = renderer.render(&scene, &opts(t)).unwrap();
+            assert!(
+                got == want,
+                "{mode}: {t} threads on a reused renderer differ"
+            );
+        }
+    }
+}
+
 #[test]
 fn near_plane_clipping_draws_what_is_in_front() {
     // Eye inside the sphere's bounding box, near the surface: triangles
@@ -213,7 +236,7 @@ fn near_plane_clipping_draws_what_is_in_front() {
 fn one_renderer_serves_frames_of_any_size() {
     // Buffers kept between frames must follow the size, up and down.
     let scene = sphere_scene(16, 8, DAffine3::IDENTITY);
-    let mut r = shadelab::Renderer::new();
+    let mut r = Renderer::new();
     for (w, h) in [(64, 48), (300, 200), (17, 333), (640, 480), (32, 32)] {
         for mode in Shading::ALL {
             let opts = RenderOptions {

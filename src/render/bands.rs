@@ -6,6 +6,8 @@
 
 use std::sync::Mutex;
 
+use super::pool::Workers;
+
 /// Rows per band: small enough for load balance on 2 cores at 512 px,
 /// large enough that a band's buffers and triangle list stay cheap.
 pub(crate) const BAND_ROWS: usize = 32;
@@ -19,17 +21,20 @@ pub(crate) fn thread_count(requested: usize) -> usize {
     }
 }
 
-/// Calls `work(item, scratch)` for every item, on up to `threads` threads
-/// taking items in order from one queue, each thread with its own scratch
-/// (made by `make` where `scratch` has too few).
+/// Calls `work(item, scratch)` for every item, on up to `threads` of the
+/// `workers`' threads taking items in order from one queue, each thread
+/// with its own scratch (made by `make` where `scratch` has too few).
 pub(crate) fn for_each_with<T: Send, S: Send>(
     items: Vec<T>,
+    workers: &Workers,
     threads: usize,
     scratch: &mut Vec<S>,
     make: impl Fn() -> S,
     work: impl Fn(T, &mut S) + Sync,
 ) {
-    let threads = threads.clamp(1, items.len().max(1));
+    let threads = threads
+        .clamp(1, items.len().max(1))
+        .min(workers.available());
     while scratch.len() < threads {
         scratch.push(make());
     }
@@ -41,25 +46,31 @@ pub(crate) fn for_each_with<T: Send, S: Send>(
     }
     let queue = Mutex::new(items.into_iter());
     let next = || queue.lock().unwrap_or_else(|e| e.into_inner()).next();
-    std::thread::scope(|s| {
-        let (mine, others) = scratch.split_at_mut(1);
-        for sc in others.iter_mut().take(threads - 1) {
-            let (next, work) = (&next, &work);
-            s.spawn(move || {
-                while let Some(item) = next() {
-                    work(item, sc);
-                }
-            });
-        }
+    // One lock per thread and job, never contended: each index takes its own.
+    let slots: Vec<Mutex<&mut S>> = scratch.iter_mut().take(threads).map(Mutex::new).collect();
+    workers.run(threads, &|i| {
+        let mut sc = slots[i].lock().unwrap_or_else(|e| e.into_inner());
         while let Some(item) = next() {
-            work(item, &mut mine[0]);
+            work(item, &mut sc);
         }
     });
 }
 
-/// Runs `work` on every item, on up to `threads` threads.
-pub(crate) fn parallel<T: Send>(threads: usize, items: Vec<T>, work: impl Fn(T) + Sync) {
-    for_each_with(items, threads, &mut Vec::new(), || (), |item, _| work(item));
+/// Runs `work` on every item, on up to `threads` of the `workers`' threads.
+pub(crate) fn parallel<T: Send>(
+    workers: &Workers,
+    threads: usize,
+    items: Vec<T>,
+    work: impl Fn(T) + Sync,
+) {
+    for_each_with(
+        items,
+        workers,
+        threads,
+        &mut Vec::new(),
+        || (),
+        |item, _| work(item),
+    );
 }
 
 /// Calls `work(band, rows, scratch)` for every band of an RGBA8 image of
@@ -67,6 +78,7 @@ pub(crate) fn parallel<T: Send>(threads: usize, items: Vec<T>, work: impl Fn(T) 
 pub(crate) fn for_each_band<S: Send>(
     rgba: &mut [u8],
     width: usize,
+    workers: &Workers,
     threads: usize,
     scratch: &mut Vec<S>,
     make: impl Fn() -> S,
@@ -74,7 +86,7 @@ pub(crate) fn for_each_band<S: Send>(
 ) {
     let band_bytes = (BAND_ROWS * width * 4).max(1);
     let bands = rgba.chunks_mut(band_bytes).enumerate().collect();
-    for_each_with(bands, threads, scratch, make, |(b, rows), s| {
+    for_each_with(bands, workers, threads, scratch, make, |(b, rows), s| {
         work(b, rows, s)
     });
 }

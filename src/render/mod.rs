@@ -5,6 +5,7 @@ mod bands;
 mod frame;
 mod modes;
 mod occlusion;
+mod pool;
 mod reference;
 
 use std::fmt;
@@ -232,10 +233,14 @@ impl RenderOptions {
 }
 
 /// A renderer that keeps its buffers between frames (for animation and
-/// benchmarks; [`render`] is the one-shot form).
+/// benchmarks; [`render`] is the one-shot form), and its helper threads:
+/// after a frame they spin for 0.2 ms, ready for the next one, then sleep
+/// until it comes. Dropping the renderer ends them.
 #[derive(Default)]
 pub struct Renderer {
     buffers: frame::FrameBuffers,
+    /// Helper threads, started on the first frame that asks for them.
+    workers: pool::Workers,
     stats: FrameStats,
 }
 
@@ -279,14 +284,15 @@ impl Renderer {
         }
         image.resize(opts.width, opts.height);
         let rgba = image.as_rgba_mut();
-        let b = &mut self.buffers;
+        self.workers.ensure(opts.thread_count());
+        let (b, w) = (&mut self.buffers, &self.workers);
         self.stats = match opts.shading {
-            Shading::Flat => frame::draw::<modes::Flat>(b, scene, opts, rgba)?,
-            Shading::Gouraud => frame::draw::<modes::Gouraud>(b, scene, opts, rgba)?,
-            Shading::Phong => frame::draw::<modes::Phong>(b, scene, opts, rgba)?,
-            Shading::Exact => frame::draw::<modes::Exact>(b, scene, opts, rgba)?,
+            Shading::Flat => frame::draw::<modes::Flat>(b, w, scene, opts, rgba)?,
+            Shading::Gouraud => frame::draw::<modes::Gouraud>(b, w, scene, opts, rgba)?,
+            Shading::Phong => frame::draw::<modes::Phong>(b, w, scene, opts, rgba)?,
+            Shading::Exact => frame::draw::<modes::Exact>(b, w, scene, opts, rgba)?,
             Shading::Reference => {
-                reference::draw(scene, opts, rgba)?;
+                reference::draw(scene, opts, w, rgba)?;
                 FrameStats::default()
             }
         };
@@ -301,8 +307,14 @@ impl Renderer {
         let mut plain = scene.clone();
         plain.background = glam::Vec3::ZERO;
         let mut image = Image::new(opts.width, opts.height);
-        self.stats =
-            frame::draw::<modes::Coverage>(&mut self.buffers, &plain, opts, image.as_rgba_mut())?;
+        self.workers.ensure(opts.thread_count());
+        self.stats = frame::draw::<modes::Coverage>(
+            &mut self.buffers,
+            &self.workers,
+            &plain,
+            opts,
+            image.as_rgba_mut(),
+        )?;
         Ok(image
             .as_rgba()
             .chunks_exact(4)

@@ -4,6 +4,7 @@
 use glam::{DAffine3, DMat3, DVec3, Vec3};
 
 use super::bands::{for_each_band, thread_count, BAND_ROWS};
+use super::pool::Workers;
 use super::RenderOptions;
 use crate::error::{Error, Result};
 use crate::geometry::Surface;
@@ -116,7 +117,12 @@ impl RayCaster {
 }
 
 /// Renders the reference image into `rgba`.
-pub(crate) fn draw(scene: &Scene, opts: &RenderOptions, rgba: &mut [u8]) -> Result<()> {
+pub(crate) fn draw(
+    scene: &Scene,
+    opts: &RenderOptions,
+    workers: &Workers,
+    rgba: &mut [u8],
+) -> Result<()> {
     let caster = RayCaster::new(scene, opts.width, opts.height)?;
     let lighting = Lighting::new(scene);
     let w = opts.width as usize;
@@ -150,6 +156,7 @@ pub(crate) fn draw(scene: &Scene, opts: &RenderOptions, rgba: &mut [u8]) -> Resu
     for_each_band(
         rgba,
         w,
+        workers,
         thread_count(opts.threads),
         &mut scratch,
         || (),

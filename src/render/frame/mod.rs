@@ -25,6 +25,7 @@ use glam::{I64Vec2, Vec3};
 use super::bands::{for_each_with, parallel, BAND_ROWS};
 use super::modes::{fragment_dyn, Mode, ObjectUniforms, Varyings};
 use super::occlusion::{DepthBound, Lens, BLOCK as OCCLUSION_BLOCK, CELL, Z_SLACK};
+use super::pool::Workers;
 use super::{Cull, RenderOptions};
 use crate::raster::clip::{ClipResult, Clipper, Vert, MAX_VARYINGS};
 use crate::raster::setup::{EdgePlanes, Setup, Winding};
@@ -198,6 +199,7 @@ impl<'a> Iterator for Binned<'a> {
 /// Renders one frame with mode `M` into `rgba` (already sized).
 pub(crate) fn draw<M: Mode>(
     buf: &mut FrameBuffers,
+    workers: &Workers,
     scene: &Scene,
     opts: &RenderOptions,
     rgba: &mut [u8],
@@ -265,6 +267,7 @@ pub(crate) fn draw<M: Mode>(
         lighting: &lighting,
         clipper: &clipper,
         jobs: &jobs,
+        workers,
         threads,
         size: (width, height),
     };
@@ -342,7 +345,7 @@ pub(crate) fn draw<M: Mode>(
             .enumerate()
             .filter(|(b, _)| wanted[*b])
             .collect();
-        parallel(threads, work, |(b, (far, keys))| {
+        parallel(workers, threads, work, |(b, (far, keys))| {
             depth_band(&ctx, b, keys, cols, far)
         });
         if opts.skips.deferred_shading {
@@ -485,7 +488,7 @@ pub(crate) fn draw<M: Mode>(
         let loads: Vec<usize> = (0..work.len()).map(load).collect();
         work.sort_by_key(|(b, _)| std::cmp::Reverse(loads[*b]));
     }
-    for_each_with(work, threads, &mut buf.scratch, make, run);
+    for_each_with(work, workers, threads, &mut buf.scratch, make, run);
     Ok(FrameStats {
         triangles_in,
         triangles_setup: buf.chunks.iter().map(|c| c.tris.len()).sum(),

@@ -313,6 +313,7 @@ pub(super) struct Stage<'a> {
     pub(super) clipper: &'a Clipper,
     /// Setup chunks: (object, first triangle, count), in scene order.
     pub(super) jobs: &'a [(usize, usize, usize)],
+    pub(super) workers: &'a Workers,
     pub(super) threads: usize,
     pub(super) size: (u32, u32),
 }
@@ -355,7 +356,7 @@ impl Stage<'_> {
             }
         }
         let (lighting, clipper) = (self.lighting, self.clipper);
-        parallel(self.threads, jobs, |(oi, first, v, s)| {
+        parallel(self.workers, self.threads, jobs, |(oi, first, v, s)| {
             let job = VertexJob {
                 object: &scene.objects[oi],
                 uniforms: &objects[oi],
@@ -378,28 +379,33 @@ impl Stage<'_> {
             .filter(|(_, ((oi, _, _), _))| todo[*oi])
             .collect();
         let bases = &*bases;
-        parallel(self.threads, work, |(ci, ((oi, first, count), chunk))| {
-            let (o, u) = (&scene.objects[oi], &objects[oi]);
-            let base = bases[oi];
-            let at = Placement {
-                base: (ci * CHUNK) as u32,
-                object: oi as u32,
-                mirrored: u.mirrored,
-                cull: u.cull(),
-                size: self.size,
-            };
-            let tris = &o.mesh.triangles()[first..first + count];
-            let job = SetupJob {
-                at,
-                base,
-                first,
-                tris,
-                verts,
-                screen,
-                mirrored: u.mirrored,
-            };
-            triangles::<M>(&job, chunk);
-        });
+        parallel(
+            self.workers,
+            self.threads,
+            work,
+            |(ci, ((oi, first, count), chunk))| {
+                let (o, u) = (&scene.objects[oi], &objects[oi]);
+                let base = bases[oi];
+                let at = Placement {
+                    base: (ci * CHUNK) as u32,
+                    object: oi as u32,
+                    mirrored: u.mirrored,
+                    cull: u.cull(),
+                    size: self.size,
+                };
+                let tris = &o.mesh.triangles()[first..first + count];
+                let job = SetupJob {
+                    at,
+                    base,
+                    first,
+                    tris,
+                    verts,
+                    screen,
+                    mirrored: u.mirrored,
+                };
+                triangles::<M>(&job, chunk);
+            },
+        );
     }
 }
 
