@@ -187,24 +187,35 @@ fn images_do_not_depend_on_the_thread_count() {
     }
 }
 
-/// One renderer, whose helper threads outlive its frames, across thread
-/// counts up and down and back: every frame equals a fresh 1-thread one.
+/// One renderer, whose helper threads and buffers outlive its frames,
+/// across thread counts up and down and between a larger and a smaller
+/// scene: every frame equals a fresh 1-thread one.
 #[test]
 fn a_reused_renderer_gives_the_same_images_at_any_thread_count() {
-    let scene = sphere_scene(48, 24, DAffine3::IDENTITY);
+    let big = sphere_scene(48, 24, DAffine3::IDENTITY);
+    let small = sphere_scene(
+        12,
+        6,
+        DAffine3::from_translation(DVec3::new(0.3, -0.2, 0.0)),
+    );
     let mut renderer = Renderer::new();
-    for mode in [Shading::Phong, Shading::Gouraud, Shading::Reference] {
+    for mode in [
+        Shading::Phong,
+        Shading::Gouraud,
+        Shading::Flat,
+        Shading::Reference,
+    ] {
         let opts = |threads| RenderOptions {
             threads,
             reference_samples: 2,
             ..RenderOptions::new(160, 120, mode)
         };
-        let want = render(&scene, &opts(1)).unwrap();
-        for t in [4, 1, 2, 3, 2, 4] {
-            let got = renderer.render(&scene, &opts(t)).unwrap();
+        let want = [&big, &small].map(|s| render(s, &opts(1)).unwrap());
+        for (k, t) in [4, 1, 2, 3, 2, 4].into_iter().enumerate() {
+            let got = renderer.render([&big, &small][k % 2], &opts(t)).unwrap();
             assert!(
-                got == want,
-                "{mode}: {t} threads on a reused renderer differ"
+                got == want[k % 2],
+                "{mode}: frame {k}, {t} threads, on a reused renderer differs"
             );
         }
     }

@@ -58,6 +58,8 @@ pub(crate) struct Scratch {
 pub(crate) struct FrameBuffers {
     verts: Vec<Vert>,
     screen: Vec<Screen>,
+    /// Vertices of this frame so far: the vertex stage's next slot.
+    frame_verts: usize,
     chunks: Vec<Chunk>,
     scratch: Vec<Scratch>,
     /// Per band, the nearest object's depth keys from the hidden-object
@@ -243,8 +245,10 @@ pub(crate) fn draw<M: Mode>(
     for c in &mut buf.chunks {
         c.reset(bands);
     }
-    buf.verts.clear();
-    buf.screen.clear();
+    // The vertex arrays keep last frame's length and contents: the vertex
+    // stage overwrites every slot it uses, and refilling 2 MB with defaults
+    // first (the 69k-triangle bunny) was serial time.
+    buf.frame_verts = 0;
 
     // Drawing order: objects nearest first where occlusion culling can use
     // it (the view depth of their bounding-sphere centres).

@@ -327,7 +327,7 @@ impl Stage<'_> {
         let (scene, objects) = (self.scene, self.objects);
         let (wf, hf) = (self.size.0 as f32, self.size.1 as f32);
         // Vertex stage: once per vertex, in parallel slices.
-        let start = buf.verts.len();
+        let start = buf.frame_verts;
         let mut total = start;
         for (oi, o) in scene.objects.iter().enumerate() {
             if todo[oi] {
@@ -335,8 +335,10 @@ impl Stage<'_> {
                 total += o.mesh.positions().len();
             }
         }
+        // Slots from earlier frames are overwritten below.
         buf.verts.resize(total, Vert::default());
         buf.screen.resize(total, Screen::default());
+        buf.frame_verts = total;
         const VCHUNK: usize = 2048;
         let mut jobs = Vec::new();
         let (mut vrest, mut srest) = (&mut buf.verts[start..], &mut buf.screen[start..]);
