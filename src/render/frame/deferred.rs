@@ -10,17 +10,18 @@ builds! {
     /// allocation of each loop simpler (measured 3 % fewer instructions).
     pub(super) fn shade_band_rows [M: Mode, const LOBE: u8] [M, LOBE] const LEVEL;
     #[inline(never)]
-    (ctx: &Ctx, keys: &[u64], rows: &mut [u8], y0: i32) -> usize {
+    (ctx: &Ctx, keys: &mut [u64], rows: &mut [u8], y0: i32) -> usize {
         shade_rows::<M, LOBE, { LEVEL != PORTABLE }>(ctx, keys, rows, y0)
     }
 }
 
 /// Deferred shading of a band's rows from its depth keys, eight pixels at
-/// a time (a short last group is padded with background).
+/// a time (a short last group is padded with background), leaving every
+/// key read [`CLEAR_KEY`] for the next band.
 #[inline(always)]
 pub(super) fn shade_rows<M: Mode, const LOBE: u8, const AVX2: bool>(
     ctx: &Ctx,
-    keys: &[u64],
+    keys: &mut [u64],
     rows: &mut [u8],
     y0: i32,
 ) -> usize {
@@ -28,25 +29,27 @@ pub(super) fn shade_rows<M: Mode, const LOBE: u8, const AVX2: bool>(
     let mut shaded = 0;
     for (r, (out_row, key_row)) in rows
         .chunks_exact_mut(4 * w)
-        .zip(keys.chunks_exact(w))
+        .zip(keys.chunks_exact_mut(w))
         .enumerate()
     {
         let y = y0 + r as i32;
         let mut outs = out_row.chunks_exact_mut(4 * LANES);
-        let mut groups = key_row.chunks_exact(LANES);
+        let mut groups = key_row.chunks_exact_mut(LANES);
         let mut x = 0;
         for (out, group) in (&mut outs).zip(&mut groups) {
             let k = std::array::from_fn(|l| group[l]);
+            group.fill(CLEAR_KEY);
             let px = shade_group::<M, LOBE, AVX2>(ctx, k, x, y, &mut shaded);
             for (o, p) in out.chunks_exact_mut(4).zip(px) {
                 o.copy_from_slice(&p.to_le_bytes());
             }
             x += LANES as i32;
         }
-        let (out, group) = (outs.into_remainder(), groups.remainder());
+        let (out, group) = (outs.into_remainder(), groups.into_remainder());
         if !group.is_empty() {
             let mut k = [CLEAR_KEY; LANES];
             k[..group.len()].copy_from_slice(group);
+            group.fill(CLEAR_KEY);
             let px = shade_group::<M, LOBE, AVX2>(ctx, k, x, y, &mut shaded);
             for (o, p) in out.chunks_exact_mut(4).zip(px) {
                 o.copy_from_slice(&p.to_le_bytes());

@@ -47,7 +47,10 @@ const MIXED: u8 = u8::MAX;
 pub(crate) struct Scratch {
     /// Depth and triangle id packed in one key, `depth_bits << 32 | id`:
     /// the nearest fragment wins and, at equal depth, the lower id (the
-    /// earlier triangle), whatever order the fragments come in.
+    /// earlier triangle), whatever order the fragments come in. All
+    /// [`CLEAR_KEY`] between bands: deferred shading clears each key as it
+    /// reads it, which saves a pass over the band (a 1080p band's keys are
+    /// half a megabyte).
     keys: Vec<u64>,
     /// Per 8-column block of the band: the farthest depth drawn so far.
     far: Vec<f32>,
@@ -276,7 +279,7 @@ pub(crate) fn draw<M: Mode>(
         size: (width, height),
     };
     let make = || Scratch {
-        keys: vec![0; BAND_ROWS * width as usize + LANES],
+        keys: vec![CLEAR_KEY; BAND_ROWS * width as usize + LANES],
         far: vec![0.0; (width as usize).div_ceil(OCCLUSION_BLOCK)],
     };
     let mut todo: Vec<bool> = objects.iter().map(|u| u.visible).collect();
@@ -534,17 +537,21 @@ fn band_body<M: Mode, const LOBE: u8>(
     }
     // A group of eight may start at the last pixel: pad by eight.
     let predrawn = pre.is_some();
+    let deferred = ctx.skips.deferred_shading;
     let keys = match pre {
         Some(k) => &mut k[..nrows * w + LANES],
         None => {
             let k = &mut s.keys[..nrows * w + LANES];
-            k.fill(CLEAR_KEY);
+            // Deferred shading left them clear (the padding is never drawn).
+            if !deferred {
+                k.fill(CLEAR_KEY);
+            }
+            debug_assert!(k.iter().all(|&x| x == CLEAR_KEY));
             k
         }
     };
     let (y0, y1) = (y_start as i32, (y_start + nrows) as i32 - 1);
     debug_assert!(y_start + nrows <= ctx.height);
-    let deferred = ctx.skips.deferred_shading;
     if !deferred {
         fill(rows, ctx.background);
     }
@@ -602,7 +609,7 @@ fn band_body<M: Mode, const LOBE: u8>(
     if !deferred {
         return forward_shaded;
     }
-    let keys = &keys[..nrows * w];
+    let keys = &mut keys[..nrows * w];
     shade_band_rows::<M, LOBE>(ctx, keys, rows, y0)
 }
 
