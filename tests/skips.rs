@@ -61,15 +61,20 @@ fn scenes() -> Vec<(&'static str, Scene)> {
         ),
         ("ten spheres", ten_spheres()),
         (
-            "torus, matte",
-            Scene::with_object(
-                Object::new(torus(32, 16).unwrap())
-                    .with_trs(DVec3::ZERO, DQuat::from_rotation_x(0.8), DVec3::ONE)
-                    .with_material(Material {
-                        ks: 0.0,
-                        ..Material::default()
-                    }),
-            ),
+            "torus, matte, on a coloured background",
+            Scene {
+                // Not black, so that background filled in the wrong place
+                // or byte order shows.
+                background: glam::Vec3::new(0.2, 0.4, 0.7),
+                ..Scene::with_object(
+                    Object::new(torus(32, 16).unwrap())
+                        .with_trs(DVec3::ZERO, DQuat::from_rotation_x(0.8), DVec3::ONE)
+                        .with_material(Material {
+                            ks: 0.0,
+                            ..Material::default()
+                        }),
+                )
+            },
         ),
         (
             "mirrored ellipsoid, blinn, point light",

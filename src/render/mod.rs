@@ -105,7 +105,8 @@ pub struct Skips {
     /// and there, under directional lights only, no interpolated position.
     pub specialize_materials: bool,
     /// Fill bands without triangles with the background, with no
-    /// per-pixel work.
+    /// per-pixel work, and in the other bands the groups of eight columns
+    /// that no box of their triangles reaches.
     pub empty_bands: bool,
     /// Draw the nearest object first and skip, band by band, triangles
     /// that lie wholly behind what it drew.

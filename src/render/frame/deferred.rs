@@ -10,23 +10,28 @@ builds! {
     /// allocation of each loop simpler (measured 3 % fewer instructions).
     pub(super) fn shade_band_rows [M: Mode, const LOBE: u8] [M, LOBE] const LEVEL;
     #[inline(never)]
-    (ctx: &Ctx, keys: &mut [u64], rows: &mut [u8], y0: i32) -> usize {
-        shade_rows::<M, LOBE, { LEVEL != PORTABLE }>(ctx, keys, rows, y0)
+    (ctx: &Ctx, keys: &mut [u64], rows: &mut [u8], y0: i32, columns: [i32; 2]) -> usize {
+        shade_rows::<M, LOBE, { LEVEL != PORTABLE }>(ctx, keys, rows, y0, columns)
     }
 }
 
 /// Deferred shading of a band's rows from its depth keys, eight pixels at
 /// a time (a short last group is padded with background), leaving every
-/// key read [`CLEAR_KEY`] for the next band.
+/// key read [`CLEAR_KEY`] for the next band. Groups wholly outside the
+/// inclusive `columns`, where no triangle of the band reaches, are
+/// background without reading their (clear) keys.
 #[inline(always)]
 pub(super) fn shade_rows<M: Mode, const LOBE: u8, const AVX2: bool>(
     ctx: &Ctx,
     keys: &mut [u64],
     rows: &mut [u8],
     y0: i32,
+    columns: [i32; 2],
 ) -> usize {
     let w = ctx.width;
     let mut shaded = 0;
+    let (first, last) = (columns[0] as usize / LANES, columns[1] as usize / LANES);
+    let background: [u8; 4 * LANES] = std::array::from_fn(|i| ctx.background[i % 4]);
     for (r, (out_row, key_row)) in rows
         .chunks_exact_mut(4 * w)
         .zip(keys.chunks_exact_mut(w))
@@ -36,7 +41,12 @@ pub(super) fn shade_rows<M: Mode, const LOBE: u8, const AVX2: bool>(
         let mut outs = out_row.chunks_exact_mut(4 * LANES);
         let mut groups = key_row.chunks_exact_mut(LANES);
         let mut x = 0;
-        for (out, group) in (&mut outs).zip(&mut groups) {
+        for (g, (out, group)) in (&mut outs).zip(&mut groups).enumerate() {
+            if g < first || g > last {
+                out.copy_from_slice(&background);
+                x += LANES as i32;
+                continue;
+            }
             let k = std::array::from_fn(|l| group[l]);
             group.fill(CLEAR_KEY);
             let px = shade_group::<M, LOBE, AVX2>(ctx, k, x, y, &mut shaded);

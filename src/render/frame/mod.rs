@@ -525,10 +525,19 @@ fn band_body<M: Mode, const LOBE: u8>(
     let w = ctx.width;
     let y_start = b * BAND_ROWS;
     let nrows = rows.len() / (4 * w);
-    if ctx.skips.empty_bands && ctx.chunks.iter().all(|c| c.bins[b].is_empty()) {
-        fill(rows, ctx.background);
-        return 0;
-    }
+    // The columns the band's triangles can cover; the rest is background.
+    let columns = if ctx.skips.empty_bands {
+        let c = ctx.chunks.iter().fold([i32::MAX, i32::MIN], |a, c| {
+            [a[0].min(c.columns[b][0]), a[1].max(c.columns[b][1])]
+        });
+        if c[0] > c[1] {
+            fill(rows, ctx.background);
+            return 0;
+        }
+        c
+    } else {
+        [0, w as i32 - 1]
+    };
     // A renderer may be reused at another size: grow the scratch to fit.
     let blocks = w.div_ceil(OCCLUSION_BLOCK);
     if s.keys.len() < nrows * w + LANES || s.far.len() < blocks {
@@ -610,7 +619,7 @@ fn band_body<M: Mode, const LOBE: u8>(
         return forward_shaded;
     }
     let keys = &mut keys[..nrows * w];
-    shade_band_rows::<M, LOBE>(ctx, keys, rows, y0)
+    shade_band_rows::<M, LOBE>(ctx, keys, rows, y0, columns)
 }
 
 /// Fills RGBA8 pixels with one colour, 32 bytes at a time.

@@ -62,6 +62,9 @@ pub(super) struct Chunk {
     pub(super) attrs: Vec<AttrPlanes>,
     pub(super) faces: Vec<Vec3>,
     pub(super) bins: Vec<Vec<u32>>,
+    /// Per band, the pixel columns its binned triangles' boxes span,
+    /// `[x0, x1]` (empty, `x0 > x1`, without triangles).
+    pub(super) columns: Vec<[i32; 2]>,
     /// Input triangles that need clipping: (object, triangle index).
     pub(super) to_clip: Vec<(u32, u32)>,
 }
@@ -77,6 +80,8 @@ impl Chunk {
         for b in &mut self.bins {
             b.clear();
         }
+        self.columns.clear();
+        self.columns.resize(bands, [i32::MAX, i32::MIN]);
     }
 
     /// Sets up one (sub)triangle of the vertices `v` of `verts` and bins it.
@@ -160,8 +165,12 @@ impl Chunk {
             tri.bbox[1] as usize / BAND_ROWS,
             tri.bbox[3] as usize / BAND_ROWS,
         );
-        for bin in &mut self.bins[b0..=b1] {
+        for (bin, cols) in self.bins[b0..=b1]
+            .iter_mut()
+            .zip(&mut self.columns[b0..=b1])
+        {
             bin.push(id);
+            *cols = [cols[0].min(bx0), cols[1].max(bx1)];
         }
         if (bx1 - bx0 + 1) * (by1 - by0 + 1) >= PLANES_MIN_BOX {
             tri.attr = self.attrs.len() as u32;
