@@ -192,6 +192,7 @@ impl Mode for Flat {
     const NVAR: usize = 3;
     const NEEDS_NORMAL: bool = false;
     const NEEDS_FACE: bool = true;
+    #[inline(always)]
     fn vertex<R: Real>(
         _: &Lighting,
         _: &ObjectUniforms,
@@ -217,6 +218,7 @@ impl Mode for Gouraud {
     const NEEDS_NORMAL: bool = true;
     const NEEDS_FACE: bool = false;
     const SHADES_VERTICES: bool = true;
+    #[inline(always)]
     fn vertex<R: Real>(
         l: &Lighting,
         o: &ObjectUniforms,
@@ -245,6 +247,7 @@ impl Mode for Phong {
     const NVAR: usize = 6;
     const NEEDS_NORMAL: bool = true;
     const NEEDS_FACE: bool = false;
+    #[inline(always)]
     fn vertex<R: Real>(
         _: &Lighting,
         _: &ObjectUniforms,
@@ -272,6 +275,7 @@ impl Mode for Exact {
     const NVAR: usize = 6;
     const NEEDS_NORMAL: bool = false;
     const NEEDS_FACE: bool = false;
+    #[inline(always)]
     fn vertex<R: Real>(
         _: &Lighting,
         _: &ObjectUniforms,
@@ -313,6 +317,7 @@ impl Mode for Coverage {
     const NVAR: usize = 0;
     const NEEDS_NORMAL: bool = false;
     const NEEDS_FACE: bool = false;
+    #[inline(always)]
     fn vertex<R: Real>(
         _: &Lighting,
         _: &ObjectUniforms,
