@@ -36,6 +36,8 @@ struct Shared {
     remaining: AtomicUsize,
     /// Set when a helper's part of the job panicked.
     panicked: AtomicBool,
+    /// Set while a job runs: the one job slot is not shared.
+    busy: AtomicBool,
     quit: AtomicBool,
 }
 
@@ -54,6 +56,7 @@ impl Default for Workers {
                 job: Mutex::new(None),
                 remaining: AtomicUsize::new(0),
                 panicked: AtomicBool::new(false),
+                busy: AtomicBool::new(false),
                 quit: AtomicBool::new(false),
             }),
             helpers: Vec::new(),
@@ -87,16 +90,18 @@ impl Workers {
     /// Calls `job(i)` for `i` in `0..n`, where `n` is `threads` or the
     /// threads available if fewer: `job(0)` on the calling thread, the
     /// others on helpers. Returns when all have returned; a panic in any
-    /// of them is resumed here.
+    /// of them is resumed here. A call made while another job runs (from a
+    /// job, or from another thread) runs every index on its own thread.
     pub(crate) fn run(&self, threads: usize, job: &(dyn Fn(usize) + Sync)) {
         let n = threads.clamp(1, self.available());
-        if n == 1 {
-            job(0);
+        let s = &*self.shared;
+        if n == 1 || s.busy.swap(true, Ordering::Acquire) {
+            (0..n).for_each(job);
             return;
         }
-        let s = &*self.shared;
-        // SAFETY: only the lifetime changes. The guard below waits, even
-        // while unwinding, until no helper can touch the closure again.
+        // SAFETY: only the lifetime changes. `busy` keeps the job slot to
+        // this job, and the guard below waits, even while unwinding, until
+        // no helper can touch the closure again.
         let erased: JobRef = JobRef(unsafe {
             std::mem::transmute::<&(dyn Fn(usize) + Sync), &'static (dyn Fn(usize) + Sync)>(job)
         });
@@ -121,6 +126,7 @@ impl Workers {
                     }
                 }
                 *self.0.job.lock().unwrap_or_else(|e| e.into_inner()) = None;
+                self.0.busy.store(false, Ordering::Release);
             }
         }
         let wait = Wait(s);
@@ -229,6 +235,19 @@ mod tests {
             count.fetch_add(1, Ordering::Relaxed);
         });
         assert_eq!(count.load(Ordering::Relaxed), 2);
+    }
+
+    #[test]
+    fn a_job_that_runs_a_job_runs_it_on_its_own_thread() {
+        let mut w = Workers::default();
+        w.ensure(3);
+        let inner: Vec<AtomicUsize> = (0..9).map(|_| AtomicUsize::new(0)).collect();
+        w.run(3, &|i| {
+            w.run(3, &|j| {
+                inner[3 * i + j].fetch_add(1, Ordering::Relaxed);
+            });
+        });
+        assert!(inner.iter().all(|c| c.load(Ordering::Relaxed) == 1));
     }
 
     #[test]
