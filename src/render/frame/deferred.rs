@@ -31,7 +31,6 @@ pub(super) fn shade_rows<M: Mode, const LOBE: u8, const AVX2: bool>(
     let w = ctx.width;
     let mut shaded = 0;
     let (first, last) = (columns[0] as usize / LANES, columns[1] as usize / LANES);
-    let background: [u8; 4 * LANES] = std::array::from_fn(|i| ctx.background[i % 4]);
     for (r, (out_row, key_row)) in rows
         .chunks_exact_mut(4 * w)
         .zip(keys.chunks_exact_mut(w))
@@ -43,7 +42,7 @@ pub(super) fn shade_rows<M: Mode, const LOBE: u8, const AVX2: bool>(
         let mut x = 0;
         for (g, (out, group)) in (&mut outs).zip(&mut groups).enumerate() {
             if g < first || g > last {
-                out.copy_from_slice(&background);
+                fill(out, ctx.background);
                 x += LANES as i32;
                 continue;
             }
