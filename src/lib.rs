@@ -28,6 +28,7 @@ pub mod geometry;
 pub mod image;
 pub mod raster;
 pub mod render;
+pub mod report;
 pub mod scene;
 pub mod shade;
 #[cfg(test)]

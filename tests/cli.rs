@@ -148,7 +148,8 @@ fn compare_with_no_arguments_writes_the_default_sheet() {
 
 #[test]
 fn sheet_panels_are_where_the_layout_says_and_not_empty() {
-    use shadelab::compare::{compare, default_modes, report, sheet};
+    use shadelab::compare::{compare, default_modes, sheet};
+    use shadelab::report;
     let d = temp_dir("compare-panels");
     let out = d.join("c.png");
     let o = run(
@@ -169,13 +170,13 @@ fn sheet_panels_are_where_the_layout_says_and_not_empty() {
     let built = shadelab::scene::file::SceneFile::default().build().unwrap();
     let opts = shadelab::RenderOptions::new(128, 128, shadelab::Shading::Phong);
     let c = compare(&built.scene, &opts, &default_modes(&built.scene)).unwrap();
-    let s = report::sheet(
+    let s = sheet::sheet(
         &c,
         "shadelab compare: sphere:16x8 at 128x128".into(),
         vec!["Scene: x".into(), "Frame times: y".into()],
         true,
     );
-    let ((w, h), panels) = sheet::panel_rects(&s).unwrap();
+    let ((w, h), panels) = report::sheet::panel_rects(&s).unwrap();
     assert_eq!((img.width(), img.height()), (w, h));
     assert_eq!(panels.len(), 5);
     let varied = |r: (u32, u32, u32, u32)| {

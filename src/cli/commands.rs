@@ -248,8 +248,8 @@ fn compare(a: CompareArgs) -> Result<()> {
         built.width,
         built.height
     );
-    let sheet = compare::report::sheet(&result, title, notes, has_specular);
-    let image = compare::sheet::draw(&sheet)?;
+    let sheet = compare::sheet::sheet(&result, title, notes, has_specular);
+    let image = shadelab::report::sheet::draw(&sheet)?;
     image.save_png(&a.output)?;
     Ok(())
 }

@@ -1,10 +1,9 @@
-//! Comparison sheets: every mode side by side with error maps and figures.
+//! Measuring the modes against the reference: rendering and timing every
+//! mode of a scene, and the error figures (see [`metrics`]). Turning the
+//! results into pictures is [`crate::report`]'s job.
 
-pub mod colormap;
 pub mod metrics;
-pub mod report;
 mod run;
 pub mod sheet;
-mod text;
 
 pub use run::{compare, compare_with_progress, default_modes, Comparison, ModeResult};
