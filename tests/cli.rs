@@ -174,7 +174,6 @@ fn sheet_panels_are_where_the_layout_says_and_not_empty() {
         &c,
         "shadelab compare: sphere:16x8 at 128x128".into(),
         vec!["Scene: x".into(), "Frame times: y".into()],
-        true,
     );
     let ((w, h), panels) = report::sheet::panel_rects(&s).unwrap();
     assert_eq!((img.width(), img.height()), (w, h));

@@ -1,12 +1,12 @@
-//! Rendering every mode of a comparison, timing it and measuring it
+//! `compare`: every mode of one scene rendered, timed and measured
 //! against the reference.
 
-use std::time::Instant;
-
-use super::metrics::{error_levels, errors, highlight_centroid, Errors, Inputs};
+use super::measure::{is_analytic, measure, Reference};
+use super::metrics::{Figures, Highlight};
+use super::timing::FrameCount;
 use crate::error::{Error, Result};
 use crate::image::Image;
-use crate::render::{RayCaster, RenderOptions, Renderer, Shading};
+use crate::render::{RenderOptions, Renderer, Shading};
 use crate::scene::Scene;
 
 /// One mode's render and figures.
@@ -19,7 +19,7 @@ pub struct ModeResult {
     /// Median frame time over the timed frames, in milliseconds.
     pub frame_ms: f64,
     /// Figures against the reference; `None` for the reference itself.
-    pub errors: Option<Errors>,
+    pub figures: Option<Figures>,
     /// Per-pixel error in levels; `None` for the reference itself.
     pub error_map: Option<Vec<f32>>,
 }
@@ -33,46 +33,24 @@ pub struct Comparison {
     pub reference: Shading,
     /// Triangles in the scene.
     pub triangles: usize,
-    /// The reference's highlight centroid, if the scene has a highlight.
-    pub highlight: Option<(f64, f64)>,
+    /// Per object, the reference's highlight (`None` without one).
+    pub highlights: Vec<Option<Highlight>>,
 }
 
-/// Frames timed per mode (the median is reported).
-const TIMED_FRAMES: usize = 3;
+/// Frames timed per mode (one untimed first; the median is reported).
+pub const COMPARE_FRAMES: FrameCount = FrameCount {
+    warmup: 1,
+    frames: 3,
+};
 
 /// The modes a sheet shows by default: every raster mode (`exact` only
 /// where the meshes have analytic surfaces) and the reference.
 pub fn default_modes(scene: &Scene) -> Vec<Shading> {
-    let analytic = scene.objects.iter().all(|o| o.mesh.surface().is_some());
+    let analytic = is_analytic(scene);
     Shading::ALL
         .into_iter()
         .filter(|m| analytic || !m.needs_surface())
         .collect()
-}
-
-fn timed(renderer: &mut Renderer, scene: &Scene, opts: &RenderOptions) -> Result<(Image, f64)> {
-    let mut image = Image::new(0, 0);
-    let mut times = Vec::with_capacity(TIMED_FRAMES);
-    for _ in 0..TIMED_FRAMES {
-        let t = Instant::now();
-        renderer.render_into(scene, opts, &mut image)?;
-        times.push(t.elapsed().as_secs_f64() * 1e3);
-    }
-    times.sort_by(f64::total_cmp);
-    Ok((image, times[times.len() / 2]))
-}
-
-/// The same scene with only the specular term (black, non-diffuse
-/// materials), so the highlight can be located.
-fn specular_only(scene: &Scene) -> Scene {
-    let mut s = scene.clone();
-    for o in &mut s.objects {
-        o.material.albedo = glam::Vec3::ZERO;
-        o.material.ambient = 0.0;
-        o.material.kd = 0.0;
-    }
-    s.background = glam::Vec3::ZERO;
-    s
 }
 
 /// Renders `modes` (the reference is added if missing) and measures each
@@ -82,6 +60,23 @@ pub fn compare(scene: &Scene, base: &RenderOptions, modes: &[Shading]) -> Result
     compare_with_progress(scene, base, modes, |_, _| {})
 }
 
+/// Checks that `modes` can be measured on `scene`: at least one, and none
+/// that needs an analytic surface the scene's meshes do not have.
+pub fn check_modes(scene: &Scene, modes: &[Shading]) -> Result<()> {
+    if modes.is_empty() {
+        return Err(Error::value("modes", "at least one mode is needed"));
+    }
+    if let Some(m) = modes.iter().find(|m| m.needs_surface()) {
+        if let Some(o) = scene.objects.iter().find(|o| o.mesh.surface().is_none()) {
+            return Err(Error::NoSurface {
+                mode: m.name().into(),
+                mesh: o.mesh.name().to_string(),
+            });
+        }
+    }
+    Ok(())
+}
+
 /// [`compare`], calling `progress(done, total)` as each mode finishes.
 pub fn compare_with_progress(
     scene: &Scene,
@@ -89,101 +84,41 @@ pub fn compare_with_progress(
     modes: &[Shading],
     mut progress: impl FnMut(usize, usize),
 ) -> Result<Comparison> {
-    let analytic = scene.objects.iter().all(|o| o.mesh.surface().is_some());
-    if !analytic {
-        if let Some(m) = modes.iter().find(|m| m.needs_surface()) {
-            let mesh = scene.objects.iter().find(|o| o.mesh.surface().is_none());
-            return Err(Error::NoSurface {
-                mode: m.name().into(),
-                mesh: mesh.map(|o| o.mesh.name().to_string()).unwrap_or_default(),
-            });
-        }
-    }
-    if modes.is_empty() {
-        return Err(Error::value("modes", "at least one mode is needed"));
-    }
-    let reference = if analytic {
-        Shading::Reference
-    } else {
-        Shading::Phong
-    };
+    check_modes(scene, modes)?;
+    let mut renderer = Renderer::new();
+    let reference = Reference::render(&mut renderer, scene, base, COMPARE_FRAMES)?;
     let mut order: Vec<Shading> = Vec::new();
-    for m in modes.iter().copied().filter(|&m| m != reference) {
+    for m in modes.iter().copied().filter(|&m| m != reference.shading) {
         if !order.contains(&m) {
             order.push(m);
         }
     }
-    order.push(reference);
-
-    let mut renderer = Renderer::new();
-    let with = |shading| RenderOptions { shading, ..*base };
-    let spec_scene = specular_only(scene);
-    let has_specular = scene.objects.iter().any(|o| o.material.ks > 0.0);
-    let (w, h) = (base.width, base.height);
-
-    // Reference data first: image, coverage, specular image.
-    let total = order.len();
-    let (ref_image, ref_ms) = timed(&mut renderer, scene, &with(reference))?;
-    let raster_coverage = renderer.coverage(scene, base)?;
-    let ref_coverage = if analytic {
-        let caster = RayCaster::new(scene, w, h)?;
-        (0..h)
-            .flat_map(|y| (0..w).map(move |x| (x, y)))
-            .map(|(x, y)| caster.cast(x as f64 + 0.5, y as f64 + 0.5).is_some())
-            .collect()
-    } else {
-        // The reference is phong: its coverage is the raster coverage.
-        raster_coverage.clone()
-    };
-    let ref_spec = if has_specular {
-        Some(renderer.render(&spec_scene, &with(reference))?)
-    } else {
-        None
-    };
-    let ref_inputs = Inputs {
-        image: &ref_image,
-        coverage: &ref_coverage,
-        specular: ref_spec.as_ref(),
-    };
+    let total = order.len() + 1;
     progress(1, total);
-
-    let mut results = Vec::with_capacity(order.len());
-    for &m in &order[..order.len() - 1] {
-        let (image, frame_ms) = timed(&mut renderer, scene, &with(m))?;
-        let spec = if has_specular {
-            Some(renderer.render(&spec_scene, &with(m))?)
-        } else {
-            None
-        };
-        let e = errors(
-            &Inputs {
-                image: &image,
-                coverage: &raster_coverage,
-                specular: spec.as_ref(),
-            },
-            &ref_inputs,
-        );
+    let mut results = Vec::with_capacity(total);
+    for &shading in &order {
+        let opts = RenderOptions { shading, ..*base };
+        let m = measure(&mut renderer, scene, &opts, &reference, COMPARE_FRAMES)?;
         results.push(ModeResult {
-            shading: m,
-            error_map: Some(error_levels(&image, &ref_image)),
-            errors: Some(e),
-            image,
-            frame_ms,
+            shading,
+            image: m.image,
+            frame_ms: m.timing.median_ms,
+            figures: Some(m.figures),
+            error_map: Some(m.error_map),
         });
         progress(results.len() + 1, total);
     }
-    let highlight = ref_spec.as_ref().and_then(highlight_centroid);
     results.push(ModeResult {
-        shading: reference,
-        image: ref_image,
-        frame_ms: ref_ms,
-        errors: None,
+        shading: reference.shading,
+        image: reference.image,
+        frame_ms: reference.timing.median_ms,
+        figures: None,
         error_map: None,
     });
     Ok(Comparison {
         results,
-        reference,
+        reference: reference.shading,
         triangles: scene.objects.iter().map(|o| o.mesh.triangles().len()).sum(),
-        highlight,
+        highlights: reference.highlights,
     })
 }

@@ -30,16 +30,20 @@ fn grouped(n: usize) -> String {
     out
 }
 
-fn figures(r: &ModeResult, has_specular: bool) -> Vec<(String, String)> {
-    let Some(e) = &r.errors else {
+/// A peak ratio as the sheets show it: two decimals, "gone" at 0.
+fn peak_text(p: f64) -> String {
+    if p == 0.0 {
+        "0 (gone)".into()
+    } else {
+        format!("{p:.2}")
+    }
+}
+
+fn figures(r: &ModeResult) -> Vec<(String, String)> {
+    let Some(e) = &r.figures else {
         return Vec::new();
     };
-    let highlight = match e.highlight_px {
-        Some(d) => format!("{d:.2} px"),
-        None if has_specular => "lost".into(),
-        None => "n/a".into(),
-    };
-    vec![
+    let mut rows = vec![
         ("RMSE".into(), format!("{:.2}", e.rmse)),
         ("interior RMSE".into(), format!("{:.2}", e.interior_rmse)),
         ("max error".into(), format!("{}", e.max_error)),
@@ -51,20 +55,39 @@ fn figures(r: &ModeResult, has_specular: bool) -> Vec<(String, String)> {
                 "∞".into()
             },
         ),
-        ("highlight".into(), highlight),
-        ("coverage".into(), format!("{} px", grouped(e.coverage_px))),
-    ]
+    ];
+    // One highlight figure per object: each object's own highlight against
+    // its own in the reference.
+    let several = e.highlights.len() > 1;
+    for (k, h) in e.highlights.iter().enumerate() {
+        let suffix = if several {
+            format!(" {}", k + 1)
+        } else {
+            String::new()
+        };
+        let px = match (h.px, h.peak) {
+            (Some(d), _) => format!("{d:.2} px"),
+            (None, Some(_)) => "lost".into(),
+            (None, None) => "n/a".into(),
+        };
+        rows.push((format!("highlight{suffix}"), px));
+        if let Some(p) = h.peak {
+            rows.push((format!("peak{suffix}"), peak_text(p)));
+        }
+    }
+    rows.push(("coverage".into(), format!("{} px", grouped(e.coverage_px))));
+    rows
 }
 
 /// Builds the sheet for a comparison. `title` heads it; `scene_notes`
 /// describe the scene and go into the footer after the reading guide.
-pub fn sheet(c: &Comparison, title: String, scene_notes: Vec<String>, has_specular: bool) -> Sheet {
+pub fn sheet(c: &Comparison, title: String, scene_notes: Vec<String>) -> Sheet {
     // The scale follows the interior (shading) errors: silhouette pixels are
     // off by the full range and would wash every map out; they saturate.
     let scale = nice_scale(
         c.results
             .iter()
-            .filter_map(|r| r.errors.map(|e| e.interior_p99))
+            .filter_map(|r| r.figures.as_ref().map(|e| e.interior_p99))
             .fold(0.0, f32::max),
     );
     let (w, h) = c
@@ -72,7 +95,9 @@ pub fn sheet(c: &Comparison, title: String, scene_notes: Vec<String>, has_specul
         .first()
         .map(|r| (r.image.width(), r.image.height()))
         .unwrap_or((1, 1));
-    let inset = c.highlight.map(|(x, y)| {
+    let first = c.highlights.iter().flatten().next();
+    let inset = first.map(|hl| {
+        let (x, y) = hl.centroid;
         let size = (w.min(h) / 8).clamp(8, 96).min(w.min(h));
         let clamp = |v: f64, extent: u32| {
             (v - size as f64 / 2.0)
@@ -89,7 +114,7 @@ pub fn sheet(c: &Comparison, title: String, scene_notes: Vec<String>, has_specul
         .results
         .iter()
         .map(|r| {
-            let is_ref = r.errors.is_none();
+            let is_ref = r.figures.is_none();
             let note = if is_ref {
                 Some(if r.shading == Shading::Reference {
                     "ground truth: the analytic surface, ray-cast, 4x4 samples".to_string()
@@ -119,7 +144,7 @@ pub fn sheet(c: &Comparison, title: String, scene_notes: Vec<String>, has_specul
                     height: h,
                     levels: levels.clone(),
                 }),
-                figures: figures(r, has_specular),
+                figures: figures(r),
                 note,
             }
         })
@@ -128,9 +153,11 @@ pub fn sheet(c: &Comparison, title: String, scene_notes: Vec<String>, has_specul
         "How to read it: one column per shading mode. Top: the render. Middle: the highlight region, magnified. Bottom: \
          per-pixel error against the reference (largest RGB difference in 8-bit sRGB levels; colour bar at the right)."
             .to_string(),
-        "RMSE, max error and PSNR cover the whole image; interior RMSE only pixels at least 2 px inside both silhouettes \
-         (shading error without silhouette error); highlight: distance between the highlight centroids of the mode and \
-         the reference; coverage: pixels drawn where the reference has background, or the reverse."
+        "RMSE, max error and PSNR cover the pixels that either image covers (the reference covers a pixel if any of its \
+         samples hits); interior RMSE only pixels covered in both and at least 2 px inside either silhouette (shading \
+         error without silhouette error); highlight: distance between the highlight centroids of the mode and the \
+         reference (intensity-weighted, pixels within 3/4 of the peak of a specular-only render); peak: the mode's \
+         specular peak over the reference's (1 = all there, 0 = gone); coverage: pixels covered by exactly one of the two."
             .to_string(),
     ];
     notes.extend(scene_notes);

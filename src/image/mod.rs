@@ -1,4 +1,8 @@
-//! The RGBA8 sRGB framebuffer and PNG output.
+//! The RGBA8 sRGB framebuffer, PNG and APNG output, atomic writes.
+
+mod apng;
+
+pub use apng::ApngWriter;
 
 use std::io::Write;
 use std::path::Path;

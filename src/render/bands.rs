@@ -72,21 +72,3 @@ pub(crate) fn parallel<T: Send>(
         |item, _| work(item),
     );
 }
-
-/// Calls `work(band, rows, scratch)` for every band of an RGBA8 image of
-/// `width` pixels, on up to `threads` threads, each with its own scratch.
-pub(crate) fn for_each_band<S: Send>(
-    rgba: &mut [u8],
-    width: usize,
-    workers: &Workers,
-    threads: usize,
-    scratch: &mut Vec<S>,
-    make: impl Fn() -> S,
-    work: impl Fn(usize, &mut [u8], &mut S) + Sync,
-) {
-    let band_bytes = (BAND_ROWS * width * 4).max(1);
-    let bands = rgba.chunks_mut(band_bytes).enumerate().collect();
-    for_each_with(bands, workers, threads, scratch, make, |(b, rows), s| {
-        work(b, rows, s)
-    });
-}

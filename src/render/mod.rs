@@ -293,11 +293,42 @@ impl Renderer {
             Shading::Phong => frame::draw::<modes::Phong>(b, w, scene, opts, rgba)?,
             Shading::Exact => frame::draw::<modes::Exact>(b, w, scene, opts, rgba)?,
             Shading::Reference => {
-                reference::draw(scene, opts, w, rgba)?;
+                reference::draw(scene, opts, w, rgba, None)?;
                 FrameStats::default()
             }
         };
         Ok(())
+    }
+
+    /// Renders a frame into `image` and says which pixels it covers
+    /// (row-major): for the raster modes, the pixel centres the triangles
+    /// cover (as [`coverage`](Self::coverage)); for `reference`, the pixels
+    /// that any of their samples hit. The image equals
+    /// [`render_into`](Self::render_into)'s.
+    pub fn render_with_coverage(
+        &mut self,
+        scene: &Scene,
+        opts: &RenderOptions,
+        image: &mut Image,
+    ) -> Result<Vec<bool>> {
+        if opts.shading != Shading::Reference {
+            self.render_into(scene, opts, image)?;
+            return self.coverage(scene, opts);
+        }
+        opts.validate()?;
+        scene.validate()?;
+        image.resize(opts.width, opts.height);
+        let mut covered = vec![false; opts.width as usize * opts.height as usize];
+        self.workers.ensure(opts.thread_count());
+        reference::draw(
+            scene,
+            opts,
+            &self.workers,
+            image.as_rgba_mut(),
+            Some(&mut covered),
+        )?;
+        self.stats = FrameStats::default();
+        Ok(covered)
     }
 
     /// Which pixel centres the scene's triangles cover (row-major), with

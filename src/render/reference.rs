@@ -3,7 +3,7 @@
 
 use glam::{DAffine3, DMat3, DVec3, Vec3};
 
-use super::bands::{for_each_band, thread_count, BAND_ROWS};
+use super::bands::{for_each_with, thread_count, BAND_ROWS};
 use super::pool::Workers;
 use super::RenderOptions;
 use crate::error::{Error, Result};
@@ -116,29 +116,33 @@ impl RayCaster {
     }
 }
 
-/// Renders the reference image into `rgba`.
+/// Renders the reference image into `rgba` and, if asked, marks in
+/// `coverage` the pixels that any of their samples hit.
 pub(crate) fn draw(
     scene: &Scene,
     opts: &RenderOptions,
     workers: &Workers,
     rgba: &mut [u8],
+    coverage: Option<&mut [bool]>,
 ) -> Result<()> {
     let caster = RayCaster::new(scene, opts.width, opts.height)?;
     let lighting = Lighting::new(scene);
     let w = opts.width as usize;
     let n = opts.reference_samples.max(1) as usize;
     let bg = scene.background.clamp(Vec3::ZERO, Vec3::ONE).as_dvec3();
-    let work = |b: usize, rows: &mut [u8], _: &mut ()| {
+    let work = |(b, rows, mut covered): (usize, &mut [u8], Option<&mut [bool]>), _: &mut ()| {
         for (r, row) in rows.chunks_exact_mut(4 * w).enumerate() {
             let y = b * BAND_ROWS + r;
             for (x, px) in row.chunks_exact_mut(4).enumerate() {
                 let mut sum = DVec3::ZERO;
+                let mut any = false;
                 for sy in 0..n {
                     for sx in 0..n {
                         let fx = x as f64 + (sx as f64 + 0.5) / n as f64;
                         let fy = y as f64 + (sy as f64 + 0.5) / n as f64;
                         sum += match caster.cast(fx, fy) {
                             Some(hit) => {
+                                any = true;
                                 let params = &caster.targets[hit.object].params;
                                 shade(params, &lighting, hit.point.as_vec3(), hit.normal.as_vec3())
                                     .as_dvec3()
@@ -149,16 +153,31 @@ pub(crate) fn draw(
                 }
                 let c = (sum / (n * n) as f64).as_vec3();
                 px.copy_from_slice(&[encode_srgb8(c.x), encode_srgb8(c.y), encode_srgb8(c.z), 255]);
+                if let Some(cov) = covered.as_deref_mut() {
+                    cov[r * w + x] = any;
+                }
             }
         }
     };
-    let mut scratch: Vec<()> = Vec::new();
-    for_each_band(
-        rgba,
-        w,
+    let band_px = BAND_ROWS * w;
+    let bands: Vec<_> = match coverage {
+        Some(cov) => rgba
+            .chunks_mut(4 * band_px)
+            .zip(cov.chunks_mut(band_px))
+            .enumerate()
+            .map(|(b, (rows, c))| (b, rows, Some(c)))
+            .collect(),
+        None => rgba
+            .chunks_mut(4 * band_px)
+            .enumerate()
+            .map(|(b, rows)| (b, rows, None))
+            .collect(),
+    };
+    for_each_with(
+        bands,
         workers,
         thread_count(opts.threads),
-        &mut scratch,
+        &mut Vec::new(),
         || (),
         work,
     );

@@ -162,3 +162,76 @@ pub(crate) fn text_line(
     let y = baseline(font, size, top, lh);
     text::draw_text(pm, font, size, x, y, colour, s)
 }
+
+fn paint(colour: [u8; 3]) -> Paint<'static> {
+    let mut p = Paint::default();
+    p.set_color_rgba8(colour[0], colour[1], colour[2], 255);
+    p.anti_alias = true;
+    p
+}
+
+/// Strokes the line through `points` (page pixels), anti-aliased, `width`
+/// wide, solid or dashed (`dash` = on and off lengths).
+pub(crate) fn polyline(
+    pm: &mut Pixmap,
+    points: &[(f32, f32)],
+    colour: [u8; 3],
+    width: f32,
+    dash: Option<(f32, f32)>,
+) {
+    let mut pb = tiny_skia::PathBuilder::new();
+    let mut pts = points.iter().filter(|p| p.0.is_finite() && p.1.is_finite());
+    let Some(first) = pts.next() else {
+        return;
+    };
+    pb.move_to(first.0, first.1);
+    for p in pts {
+        pb.line_to(p.0, p.1);
+    }
+    let Some(path) = pb.finish() else {
+        return;
+    };
+    let stroke = tiny_skia::Stroke {
+        width,
+        line_cap: tiny_skia::LineCap::Round,
+        line_join: tiny_skia::LineJoin::Round,
+        dash: dash.and_then(|(on, off)| tiny_skia::StrokeDash::new(vec![on, off], 0.0)),
+        ..tiny_skia::Stroke::default()
+    };
+    pm.stroke_path(&path, &paint(colour), &stroke, Transform::identity(), None);
+}
+
+/// A filled disc of radius `r` at (`x`, `y`), anti-aliased.
+pub(crate) fn disc(pm: &mut Pixmap, x: f32, y: f32, r: f32, colour: [u8; 3]) {
+    if let Some(path) = tiny_skia::PathBuilder::from_circle(x, y, r) {
+        pm.fill_path(
+            &path,
+            &paint(colour),
+            tiny_skia::FillRule::Winding,
+            Transform::identity(),
+            None,
+        );
+    }
+}
+
+/// A circle outline of radius `r` at (`x`, `y`), `width` wide.
+pub(crate) fn ring(pm: &mut Pixmap, x: f32, y: f32, r: f32, colour: [u8; 3], width: f32) {
+    if let Some(path) = tiny_skia::PathBuilder::from_circle(x, y, r) {
+        let stroke = tiny_skia::Stroke {
+            width,
+            ..tiny_skia::Stroke::default()
+        };
+        pm.stroke_path(&path, &paint(colour), &stroke, Transform::identity(), None);
+    }
+}
+
+/// An opaque pixmap holding an image 1:1.
+pub(crate) fn pixmap_of(img: &Image) -> Option<Pixmap> {
+    panel_from_rgb(img.width(), img.height(), |x, y| over_black(img, x, y))
+}
+
+/// The smallest integer factor that shows a `w`×`h` image within
+/// `max`×`max`.
+pub(crate) fn fit_factor(w: u32, h: u32, max: u32) -> u32 {
+    w.div_ceil(max.max(1)).max(h.div_ceil(max.max(1))).max(1)
+}

@@ -9,6 +9,8 @@
 
 pub(crate) mod canvas;
 pub mod colormap;
+pub mod orbit;
+pub mod plot;
 pub mod sheet;
 pub(crate) mod text;
 
