@@ -3,6 +3,7 @@
 mod cli;
 
 use clap::Parser;
+use shadelab::error::escape;
 
 fn main() {
     // `shadelab` with no arguments at all is `shadelab compare`: the README's
@@ -22,9 +23,10 @@ fn main() {
                 std::process::exit(0);
             }
             // One line, as the contract asks: clap's first line is `error: …`.
+            // It quotes the offending value raw, so escape it.
             let text = e.render().to_string();
             let first = text.lines().next().unwrap_or("error: invalid arguments");
-            eprintln!("{first}");
+            eprintln!("{}", escape(first));
             std::process::exit(2);
         }
     };
@@ -41,7 +43,12 @@ fn main() {
                 line.push_str(&text);
             }
         }
-        eprintln!("error: {}", line.replace('\n', " "));
+        // Library errors escape what they quote, but the context added here
+        // (output paths, say) does not: escape the whole line, which is
+        // idempotent, so control characters from a file, a flag or a file
+        // name never reach the terminal raw, and a newline cannot start a
+        // second line.
+        eprintln!("error: {}", escape(&line));
         std::process::exit(2);
     }
 }

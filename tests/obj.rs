@@ -523,7 +523,32 @@ fn bad_face_indices_name_the_line() {
             "huge",
             format!("{tri}f 1 2 99999999999999999999\n"),
             4,
-            "is not a whole number",
+            "vertex index `99999999999999999999` is out of range (the file has 3 vertices)",
+        ),
+        // 2³² + 1 and 2⁶⁴ + 1 would wrap to 1, a real vertex, if cast early.
+        (
+            "wraps-u32",
+            format!("{tri}f 1 2 4294967297\n"),
+            4,
+            "vertex index 4294967297 is out of range (the file has 3 vertices)",
+        ),
+        (
+            "wraps-u64",
+            format!("{tri}f 1 2 18446744073709551617\n"),
+            4,
+            "is out of range",
+        ),
+        (
+            "huge-negative",
+            format!("{tri}f 1 2 -99999999999999999999\n"),
+            4,
+            "is out of range (3 vertices defined before this face)",
+        ),
+        (
+            "huge-normal",
+            format!("{tri}vn 0 0 1\nf 1//1 2//1 3//4294967297\n"),
+            5,
+            "normal index 4294967297 is out of range (the file has 1 normals)",
         ),
         (
             "i64-min",
@@ -622,13 +647,21 @@ fn mesh_is_named_by_file_and_loads_through_mesh_spec() {
     assert_eq!(load_obj(&path).expect("load").name(), "bunny.obj");
 }
 
-/// `../shared/meshes`, or `None` (with a message) where it is not present.
+/// `../shared/meshes` (or the folder `SHADELAB_MESHES` names, for a
+/// checkout elsewhere), or `None`, saying so, where it is not present: CI
+/// clones may not have it.
 fn shared_meshes() -> Option<PathBuf> {
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/meshes");
+    let dir = match std::env::var_os("SHADELAB_MESHES") {
+        Some(d) => PathBuf::from(d),
+        None => Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/meshes"),
+    };
     if dir.is_dir() {
         Some(dir)
     } else {
-        eprintln!("skipping: {} does not exist", dir.display());
+        eprintln!(
+            "skipping the shared mesh corpus: {} does not exist (set SHADELAB_MESHES to its folder)",
+            dir.display()
+        );
         None
     }
 }

@@ -6,6 +6,21 @@ use super::normals::{estimate_vertex_normals, VertexNormals};
 use super::Surface;
 use crate::error::{Error, Result};
 
+/// The most triangles one mesh may have, and all the objects of a scene
+/// together (each object counts its mesh's triangles, shared or not):
+/// 2²⁶, about 67 million. A frame costs roughly 85 bytes per triangle, and
+/// loading an OBJ file of separate triangles roughly 250 at its peak, so
+/// at the limit a frame takes about 6 GiB and the largest OBJ load about
+/// 10 GiB (with [`super::MAX_OBJ_BYTES`]). Inputs over it are refused with
+/// [`Error::Limit`] before their arrays are allocated (built-in specs from
+/// their parameters, OBJ files from a first counting pass).
+pub const MAX_TRIANGLES: u64 = 1 << 26;
+
+/// The most vertices one mesh may have, and all the objects of a scene
+/// together: 2²⁶. For an OBJ file this also bounds its `v` and `vn`
+/// statements, used or not.
+pub const MAX_VERTICES: u64 = 1 << 26;
+
 /// The key under which vertices at the same position are welded: the bit
 /// pattern, with −0 read as +0 (a UV sphere's pole ring has both).
 pub(crate) fn weld_key(p: Vec3) -> [u32; 3] {
@@ -23,7 +38,10 @@ pub(crate) fn weld_key(p: Vec3) -> [u32; 3] {
 ///
 /// Invariants, checked by [`Mesh::new`]: equal numbers of positions and
 /// normals, every index in range, every coordinate finite, every normal unit
-/// length (within 1e-3; they are renormalized), at least one triangle.
+/// length (within 1e-3; they are renormalized), at least one triangle, at
+/// most [`MAX_TRIANGLES`] triangles and [`MAX_VERTICES`] vertices, and a
+/// bounding sphere whose radius is finite in `f32` (coordinates spanning
+/// more than about 1.7e38 are refused).
 #[derive(Debug, Clone)]
 pub struct Mesh {
     name: String,
@@ -40,7 +58,8 @@ pub struct Mesh {
 impl Mesh {
     /// Builds a mesh, validating the invariants listed on [`Mesh`].
     ///
-    /// Normals are renormalized; a zero or non-finite normal is an error.
+    /// Normals are renormalized; a zero or non-finite normal is an error,
+    /// and so are counts over the limits ([`Error::Limit`]).
     pub fn new(
         name: impl Into<String>,
         positions: Vec<Vec3>,
@@ -58,8 +77,13 @@ impl Mesh {
         if triangles.is_empty() {
             return Err(Error::Mesh(format!("{name}: no triangles")));
         }
-        if positions.len() > u32::MAX as usize {
-            return Err(Error::Mesh(format!("{name}: too many vertices")));
+        if triangles.len() as u64 > MAX_TRIANGLES {
+            let n = triangles.len() as u64;
+            return Err(Error::limit(name, "triangles", n, MAX_TRIANGLES));
+        }
+        if positions.len() as u64 > MAX_VERTICES {
+            let n = positions.len() as u64;
+            return Err(Error::limit(name, "vertices", n, MAX_VERTICES));
         }
         if let Some(i) = positions.iter().position(|p| !p.is_finite()) {
             return Err(Error::Mesh(format!(
@@ -90,11 +114,20 @@ impl Mesh {
             (Vec3::splat(f32::MAX), Vec3::splat(f32::MIN)),
             |(lo, hi), p| (lo.min(*p), hi.max(*p)),
         );
-        let centre = (lo + hi) * 0.5;
-        let radius = positions
+        // In f64: `lo + hi`, and distances across a mesh spanning ±3e38,
+        // overflow f32.
+        let centre = (lo.as_dvec3() + hi.as_dvec3()) * 0.5;
+        let exact = positions
             .iter()
-            .map(|p| p.distance(centre))
-            .fold(0.0f32, f32::max);
+            .map(|p| p.as_dvec3().distance(centre))
+            .fold(0.0f64, f64::max);
+        let radius = (exact * (1.0 + 1e-5) + 1e-6) as f32;
+        if !radius.is_finite() {
+            return Err(Error::Mesh(format!(
+                "{name}: the coordinates span more than f32 can measure (bounding radius {exact:.3e})"
+            )));
+        }
+        let centre = centre.as_vec3();
         Ok(Mesh {
             name,
             positions,
@@ -102,7 +135,7 @@ impl Mesh {
             triangles,
             surface: None,
             // A hair larger, so rounding never puts a vertex outside.
-            bounds: (centre, radius * (1.0 + 1e-5) + 1e-6),
+            bounds: (centre, radius),
             closed: std::sync::OnceLock::new(),
         })
     }
@@ -189,7 +222,7 @@ impl Mesh {
     }
 
     /// Writes the mesh as Wavefront OBJ text (positions, normals, `f v//n`).
-    pub fn write_obj(&self, out: &mut impl std::io::Write) -> std::io::Result<()> {
+    pub fn write_obj(&self, out: &mut (impl std::io::Write + ?Sized)) -> std::io::Result<()> {
         writeln!(out, "# shadelab mesh {}", self.name)?;
         writeln!(
             out,
@@ -208,6 +241,12 @@ impl Mesh {
             writeln!(out, "f {a}//{a} {b}//{b} {c}//{c}")?;
         }
         Ok(())
+    }
+
+    /// Writes the mesh as an OBJ file (see [`Mesh::write_obj`]), completely
+    /// or not at all ([`crate::image::write_atomic_with`]).
+    pub fn save_obj(&self, path: &std::path::Path) -> Result<()> {
+        crate::image::write_atomic_with(path, |w| self.write_obj(w))
     }
 
     /// The mesh with an affine map applied: positions by `m`, normals by its

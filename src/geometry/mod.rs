@@ -12,8 +12,8 @@ mod spec;
 mod surface;
 
 pub use builtin::{cube, icosphere, plane, torus, uv_sphere};
-pub use mesh::Mesh;
+pub use mesh::{Mesh, MAX_TRIANGLES, MAX_VERTICES};
 pub use normals::{face_normal, VertexNormals};
-pub use obj::load_obj;
-pub use spec::MeshSpec;
+pub use obj::{load_obj, parse_obj, MAX_OBJ_BYTES};
+pub use spec::{MeshSpec, MAX_BUILTIN_TRIANGLES};
 pub use surface::Surface;

@@ -20,13 +20,21 @@
 
 use std::borrow::Cow;
 use std::fmt::Write as _;
+use std::io::Read as _;
 use std::path::Path;
 
 use glam::Vec3;
 
+use super::mesh::{MAX_TRIANGLES, MAX_VERTICES};
 use super::normals::{estimate_vertex_normals, VertexNormals};
 use super::Mesh;
-use crate::error::{Error, Result};
+use crate::error::{clip, Error, Result};
+
+/// The largest OBJ file [`load_obj`] reads: 2³⁰ bytes (1 GiB). Larger
+/// files are refused with [`Error::Limit`] before they are read; the
+/// triangle and vertex limits ([`MAX_TRIANGLES`], [`MAX_VERTICES`]) are
+/// checked on a first pass over the text, before the geometry is stored.
+pub const MAX_OBJ_BYTES: u64 = 1 << 30;
 
 /// Loads an OBJ file as a [`Mesh`] named by the file name.
 ///
@@ -43,29 +51,88 @@ use crate::error::{Error, Result};
 ///
 /// # Errors
 ///
-/// [`Error::Io`] when the file cannot be read, and [`Error::Obj`], with the
-/// line number where there is one, for an unparsable or non-finite number,
-/// a `v` with fewer than 3 numbers or a `vn` without exactly 3, a face with
-/// fewer than 3 corners, an index that is malformed, zero or out of range, and a file
-/// without faces. A zero-length `vn` counts as no normal: corners using it
-/// get a computed one.
+/// [`Error::Io`] when the file cannot be read (a folder, say), and
+/// [`Error::Obj`], with the line number where there is one, for an
+/// unparsable or non-finite number, a `v` with fewer than 3 numbers or a
+/// `vn` without exactly 3, a face with fewer than 3 corners, an index that
+/// is malformed, zero or out of range, and a file without faces. A
+/// zero-length `vn` counts as no normal: corners using it get a computed
+/// one. [`Error::Limit`] for a file over [`MAX_OBJ_BYTES`], or with more
+/// than [`MAX_TRIANGLES`] triangles or [`MAX_VERTICES`] `v` or `vn`
+/// statements. Quoted input is clipped and escaped (see [`crate::error`]).
 pub fn load_obj(path: &Path) -> Result<Mesh> {
-    let bytes = std::fs::read(path).map_err(|source| Error::Io {
+    let io = |source| Error::Io {
         path: path.to_path_buf(),
         source,
-    })?;
-    let err = |line: Option<usize>, reason: String| Error::Obj {
+    };
+    let file = std::fs::File::open(path).map_err(io)?;
+    let too_big = |count| Error::limit(path.display().to_string(), "bytes", count, MAX_OBJ_BYTES);
+    // The size first, so a huge file is refused without reading it; then a
+    // bounded read, for files whose size the metadata does not tell
+    // (`/dev/zero`, a pipe, a file still growing).
+    let len = file.metadata().map_err(io)?.len();
+    if len > MAX_OBJ_BYTES {
+        return Err(too_big(len));
+    }
+    let mut bytes = Vec::with_capacity(len as usize);
+    file.take(MAX_OBJ_BYTES + 1)
+        .read_to_end(&mut bytes)
+        .map_err(io)?;
+    if bytes.len() as u64 > MAX_OBJ_BYTES {
+        return Err(too_big(bytes.len() as u64));
+    }
+    let geometry = scan_bytes(&bytes, path)?;
+    // The text is not needed any more: free it before tobj's copies.
+    drop(bytes);
+    build(path, geometry)
+}
+
+/// Parses OBJ text already in memory, exactly as [`load_obj`] parses a
+/// file; `path` names the mesh and appears in error messages.
+///
+/// # Errors
+///
+/// As [`load_obj`], without the I/O ones.
+pub fn parse_obj(bytes: &[u8], path: &Path) -> Result<Mesh> {
+    if bytes.len() as u64 > MAX_OBJ_BYTES {
+        let n = bytes.len() as u64;
+        return Err(Error::limit(
+            path.display().to_string(),
+            "bytes",
+            n,
+            MAX_OBJ_BYTES,
+        ));
+    }
+    build(path, scan_bytes(bytes, path)?)
+}
+
+fn obj_err(path: &Path, line: Option<usize>, reason: String) -> Error {
+    Error::Obj {
         path: path.to_path_buf(),
         line,
         reason,
-    };
-    let text = decode(&bytes).map_err(|reason| err(None, reason))?;
-    let geometry = scan(&text).map_err(|(line, reason)| err(line, reason))?;
+    }
+}
+
+/// Decodes and checks the text.
+fn scan_bytes(bytes: &[u8], path: &Path) -> Result<Geometry> {
+    let text = decode(bytes).map_err(|reason| obj_err(path, None, reason))?;
+    scan(&text).map_err(|e| match e {
+        ScanError::At(line, reason) => obj_err(path, line, reason),
+        ScanError::Limit(what, count, limit) => {
+            Error::limit(path.display().to_string(), what, count, limit)
+        }
+    })
+}
+
+/// Triangulates checked geometry and builds the mesh.
+fn build(path: &Path, geometry: Geometry) -> Result<Mesh> {
+    let err = |line: Option<usize>, reason: String| obj_err(path, line, reason);
     let Triangulated {
         positions,
         normals: raw_normals,
         triangles,
-    } = triangulate_with_tobj(&geometry).map_err(|reason| err(None, reason))?;
+    } = triangulate_with_tobj(geometry).map_err(|reason| err(None, reason))?;
 
     // A zero normal is the placeholder of corners without a usable `vn`.
     let needs_estimate = raw_normals.contains(&Vec3::ZERO);
@@ -87,6 +154,8 @@ pub fn load_obj(path: &Path) -> Result<Mesh> {
             }
         })
         .collect();
+    drop(raw_normals);
+    drop(estimated);
 
     let name = path
         .file_name()
@@ -132,42 +201,58 @@ fn decode(bytes: &[u8]) -> Result<Cow<'_, str>, String> {
 }
 
 /// Statements joined across `\` continuations, comments removed, each with
-/// the 1-based number of its first physical line.
-fn logical_lines(text: &str) -> Vec<(usize, Cow<'_, str>)> {
-    let mut out = Vec::new();
-    let mut pending: Option<(usize, String)> = None;
-    for (i, raw) in text.split('\n').enumerate() {
-        let raw = raw.strip_suffix('\r').unwrap_or(raw);
-        // Comments go first, so a comment ending in `\` (a Windows path, say)
-        // cannot swallow the next statement.
-        let line = raw.find('#').map_or(raw, |at| &raw[..at]);
-        let (body, continued) = match line.trim_end().strip_suffix('\\') {
-            Some(body) => (body, true),
-            None => (line, false),
-        };
-        match pending.take() {
-            None if !continued => out.push((i + 1, Cow::Borrowed(body))),
-            None => pending = Some((i + 1, format!("{body} "))),
-            Some((first, mut joined)) => {
-                joined.push_str(body);
-                if continued {
+/// the 1-based number of its first physical line. An iterator, not a list,
+/// so a file of a billion empty lines costs nothing per line.
+fn logical_lines(text: &str) -> LogicalLines<'_> {
+    LogicalLines {
+        lines: text.split('\n').enumerate(),
+    }
+}
+
+struct LogicalLines<'a> {
+    lines: std::iter::Enumerate<std::str::Split<'a, char>>,
+}
+
+impl<'a> Iterator for LogicalLines<'a> {
+    type Item = (usize, Cow<'a, str>);
+
+    fn next(&mut self) -> Option<Self::Item> {
+        let mut pending: Option<(usize, String)> = None;
+        loop {
+            let Some((i, raw)) = self.lines.next() else {
+                return pending.map(|(first, joined)| (first, Cow::Owned(joined)));
+            };
+            let raw = raw.strip_suffix('\r').unwrap_or(raw);
+            // Comments go first, so a comment ending in `\` (a Windows path,
+            // say) cannot swallow the next statement.
+            let line = raw.find('#').map_or(raw, |at| &raw[..at]);
+            let (body, continued) = match line.trim_end().strip_suffix('\\') {
+                Some(body) => (body, true),
+                None => (line, false),
+            };
+            match pending.take() {
+                None if !continued => return Some((i + 1, Cow::Borrowed(body))),
+                None => pending = Some((i + 1, format!("{body} "))),
+                Some((first, mut joined)) => {
+                    joined.push_str(body);
+                    if !continued {
+                        return Some((first, Cow::Owned(joined)));
+                    }
                     joined.push(' ');
                     pending = Some((first, joined));
-                } else {
-                    out.push((first, Cow::Owned(joined)));
                 }
             }
         }
     }
-    out.extend(pending.map(|(first, joined)| (first, Cow::Owned(joined))));
-    out
 }
 
-/// One face corner, as 0-based indices into the file's arrays.
+/// One face corner, as 0-based indices into the file's arrays (they fit:
+/// the counts are at most [`MAX_VERTICES`]).
 #[derive(Debug, Clone, Copy)]
 struct Corner {
-    v: usize,
-    vn: Option<usize>,
+    v: u32,
+    /// The normal's index plus one; 0 where the corner has none.
+    vn: u32,
 }
 
 /// The validated geometry of a file.
@@ -177,7 +262,9 @@ struct Geometry {
     normals: Vec<[f32; 3]>,
     corners: Vec<Corner>,
     /// Each face's corner count; the corners are consecutive in `corners`.
-    face_sizes: Vec<usize>,
+    face_sizes: Vec<u32>,
+    /// The number of triangles the faces make.
+    triangles: usize,
 }
 
 /// Element kinds, for index resolution and messages.
@@ -206,59 +293,99 @@ impl Kind {
     }
 }
 
-type ScanError = (Option<usize>, String);
+/// Why [`scan`] refused a file.
+#[derive(Debug)]
+enum ScanError {
+    /// Malformed, on a line where there is one.
+    At(Option<usize>, String),
+    /// Over a limit: what, how many, the limit.
+    Limit(&'static str, u64, u64),
+}
 
-/// Checks every statement and collects the geometry.
-fn scan(text: &str) -> Result<Geometry, ScanError> {
-    let lines = logical_lines(text);
+/// Totals of a first pass over the file.
+#[derive(Debug, Default)]
+struct Counts {
+    /// `v`, `vt` and `vn` statements.
+    elements: [usize; 3],
+    faces: usize,
+    corners: usize,
+    triangles: u64,
+}
 
-    // Positive indices may point forward, so they are checked against the
-    // file's totals; counting first keeps the errors in line order.
-    let mut totals = [0usize; 3];
-    for (_, line) in &lines {
-        match line.split_whitespace().next() {
-            Some("v") => totals[0] += 1,
-            Some("vt") => totals[1] += 1,
-            Some("vn") => totals[2] += 1,
+/// Counts statements, corners and triangles without storing anything, so
+/// the limits are checked before the geometry is allocated.
+fn count(text: &str) -> Result<Counts, ScanError> {
+    let mut c = Counts::default();
+    for (_, line) in logical_lines(text) {
+        let mut words = line.split_whitespace();
+        match words.next() {
+            Some("v") => c.elements[0] += 1,
+            Some("vt") => c.elements[1] += 1,
+            Some("vn") => c.elements[2] += 1,
+            Some("f") => {
+                let n = words.count();
+                c.faces += 1;
+                c.corners += n;
+                c.triangles += n.saturating_sub(2) as u64;
+            }
             _ => {}
         }
     }
+    if c.triangles > MAX_TRIANGLES {
+        return Err(ScanError::Limit("triangles", c.triangles, MAX_TRIANGLES));
+    }
+    for (n, what) in [
+        (c.elements[0], "`v` statements"),
+        (c.elements[2], "`vn` statements"),
+    ] {
+        if n as u64 > MAX_VERTICES {
+            return Err(ScanError::Limit(what, n as u64, MAX_VERTICES));
+        }
+    }
+    Ok(c)
+}
 
-    let mut g = Geometry::default();
+/// Checks every statement and collects the geometry.
+fn scan(text: &str) -> Result<Geometry, ScanError> {
+    // Positive indices may point forward, so they are checked against the
+    // file's totals; counting first also keeps the errors in line order.
+    let counts = count(text)?;
+    let totals = counts.elements;
+
+    let mut g = Geometry {
+        positions: Vec::with_capacity(totals[0]),
+        normals: Vec::with_capacity(totals[2]),
+        // A file with more corners than three per triangle has a face of
+        // fewer than three corners, which stops the scan.
+        corners: Vec::with_capacity(counts.corners.min(3 * counts.triangles as usize)),
+        face_sizes: Vec::with_capacity(counts.faces.min(counts.triangles as usize)),
+        triangles: 0,
+    };
     let mut texcoords = 0usize;
-    for (number, line) in &lines {
-        let at = |reason: String| (Some(*number), reason);
+    for (number, line) in logical_lines(text) {
+        let at = |reason: String| ScanError::At(Some(number), reason);
         let mut words = line.split_whitespace();
         match words.next() {
             Some("v") => {
-                let values = parse_numbers(words, "vertex").map_err(at)?;
-                if values.len() < 3 {
-                    return Err(at(format!(
-                        "`v` needs at least 3 coordinates, found {}",
-                        values.len()
-                    )));
+                let (n, xyz) = parse_numbers(words, "vertex").map_err(at)?;
+                if n < 3 {
+                    return Err(at(format!("`v` needs at least 3 coordinates, found {n}")));
                 }
                 // A fourth number is a weight for rational curves, meaningless
                 // for polygons (tobj would divide by it); more are colours.
-                g.positions.push([values[0], values[1], values[2]]);
+                g.positions.push(xyz);
             }
             Some("vn") => {
-                let values = parse_numbers(words, "normal").map_err(at)?;
-                if values.len() != 3 {
-                    return Err(at(format!(
-                        "`vn` needs exactly 3 coordinates, found {}",
-                        values.len()
-                    )));
+                let (n, xyz) = parse_numbers(words, "normal").map_err(at)?;
+                if n != 3 {
+                    return Err(at(format!("`vn` needs exactly 3 coordinates, found {n}")));
                 }
-                g.normals.push([values[0], values[1], values[2]]);
+                g.normals.push(xyz);
             }
             Some("vt") => {
-                let values = parse_numbers(words, "texture").map_err(at)?;
-                if values.is_empty() || values.len() > 3 {
-                    return Err(at(format!(
-                        "`vt` needs 1 to 3 coordinates, found {}",
-                        values.len()
-                    )));
+                let (n, _) = parse_numbers(words, "texture").map_err(at)?;
+                if n == 0 || n > 3 {
+                    return Err(at(format!("`vt` needs 1 to 3 coordinates, found {n}")));
                 }
                 texcoords += 1;
             }
@@ -273,7 +400,9 @@ fn scan(text: &str) -> Result<Geometry, ScanError> {
                 if size < 3 {
                     return Err(at(format!("a face needs at least 3 corners, found {size}")));
                 }
-                g.face_sizes.push(size);
+                // At most 3 · MAX_TRIANGLES, so it fits.
+                g.face_sizes.push(size as u32);
+                g.triangles += size - 2;
             }
             // Everything else (o, g, s, usemtl, mtllib, l, p, vp, curves, and
             // unknown extensions) carries nothing a triangle mesh needs.
@@ -282,7 +411,7 @@ fn scan(text: &str) -> Result<Geometry, ScanError> {
     }
 
     if g.face_sizes.is_empty() {
-        return Err((
+        return Err(ScanError::At(
             None,
             format!(
                 "no faces (`f` statements) to render; the file has {} vertices (`l` and `p` elements are ignored)",
@@ -299,20 +428,27 @@ fn scan(text: &str) -> Result<Geometry, ScanError> {
 
 /// Parses the numbers of a `v`, `vn` or `vt` statement, all of which must be
 /// finite: NaN and ±inf (tobj accepts both, and `1e39` overflows to inf)
-/// would poison every computation they touch.
-fn parse_numbers<'a>(words: impl Iterator<Item = &'a str>, what: &str) -> Result<Vec<f32>, String> {
-    words
-        .map(|word| {
-            let x: f32 = word
-                .parse()
-                .map_err(|_| format!("{what} coordinate `{word}` is not a number"))?;
-            if x.is_finite() {
-                Ok(x)
-            } else {
-                Err(format!("{what} coordinate `{word}` is not finite"))
-            }
-        })
-        .collect()
+/// would poison every computation they touch. Returns how many there are
+/// and the first three (zero where absent).
+fn parse_numbers<'a>(
+    words: impl Iterator<Item = &'a str>,
+    what: &str,
+) -> Result<(usize, [f32; 3]), String> {
+    let mut first = [0.0; 3];
+    let mut n = 0;
+    for word in words {
+        let x: f32 = word
+            .parse()
+            .map_err(|_| format!("{what} coordinate `{}` is not a number", clip(word)))?;
+        if !x.is_finite() {
+            return Err(format!("{what} coordinate `{}` is not finite", clip(word)));
+        }
+        if let Some(slot) = first.get_mut(n) {
+            *slot = x;
+        }
+        n += 1;
+    }
+    Ok((n, first))
 }
 
 /// Parses `v`, `v/vt`, `v//vn` or `v/vt/vn`. `so_far` and `totals` count
@@ -325,11 +461,12 @@ fn parse_corner(word: &str, so_far: [usize; 3], totals: [usize; 3]) -> Result<Co
     let vn = fields.next().unwrap_or_default();
     if fields.next().is_some() {
         return Err(format!(
-            "face corner `{word}` has more than 3 `/`-separated indices"
+            "face corner `{}` has more than 3 `/`-separated indices",
+            clip(word)
         ));
     }
     if v.is_empty() {
-        return Err(format!("face corner `{word}` has no vertex index"));
+        return Err(format!("face corner `{}` has no vertex index", clip(word)));
     }
     let v = resolve(v, Kind::Position, so_far[0], totals[0])?;
     // Texture coordinates are unused, but a bad index means a broken file.
@@ -337,45 +474,59 @@ fn parse_corner(word: &str, so_far: [usize; 3], totals: [usize; 3]) -> Result<Co
         resolve(vt, Kind::Texcoord, so_far[1], totals[1])?;
     }
     let vn = if vn.is_empty() {
-        None
+        0
     } else {
-        Some(resolve(vn, Kind::Normal, so_far[2], totals[2])?)
+        resolve(vn, Kind::Normal, so_far[2], totals[2])? + 1
     };
     Ok(Corner { v, vn })
 }
 
-/// A 1-based or negative (relative) OBJ index as a 0-based one.
-fn resolve(text: &str, kind: Kind, so_far: usize, total: usize) -> Result<usize, String> {
+/// A 1-based or negative (relative) OBJ index as a 0-based one. `total`
+/// and `so_far` are at most [`MAX_VERTICES`], so the result fits a `u32`.
+fn resolve(text: &str, kind: Kind, so_far: usize, total: usize) -> Result<u32, String> {
+    use std::num::IntErrorKind;
     let name = kind.singular();
-    let k: i64 = text
-        .parse()
-        .map_err(|_| format!("{name} index `{text}` is not a whole number"))?;
+    let plural = kind.plural();
+    let k: i64 = text.parse().map_err(|e: std::num::ParseIntError| {
+        let text = clip(text);
+        match e.kind() {
+            // Past ±2⁶³: out of range whatever the file holds.
+            IntErrorKind::PosOverflow => {
+                format!("{name} index `{text}` is out of range (the file has {total} {plural})")
+            }
+            IntErrorKind::NegOverflow => format!(
+                "{name} index `{text}` is out of range ({so_far} {plural} defined before this face)"
+            ),
+            _ => format!("{name} index `{text}` is not a whole number"),
+        }
+    })?;
     if k == 0 {
         return Err(format!(
             "{name} index 0 is invalid (OBJ indices start at 1)"
         ));
     }
-    if k > 0 {
-        let i = (k - 1) as u64;
+    let i = if k > 0 {
+        // No cast of `k` to a narrower type before the range check: an
+        // index past 2³² must not wrap onto a real vertex.
+        let i = k as u64 - 1;
         if i >= total as u64 {
             return Err(format!(
-                "{name} index {k} is out of range (the file has {total} {})",
-                kind.plural()
+                "{name} index {k} is out of range (the file has {total} {plural})"
             ));
         }
-        Ok(i as usize)
+        i
     } else {
         // `so_far` fits an i64 (it counts lines in memory) and `k` < 0, so
         // this cannot overflow.
         let i = so_far as i64 + k;
         if i < 0 {
             return Err(format!(
-                "{name} index {k} is out of range ({so_far} {} defined before this face)",
-                kind.plural()
+                "{name} index {k} is out of range ({so_far} {plural} defined before this face)"
             ));
         }
-        Ok(i as usize)
-    }
+        i as u64
+    };
+    u32::try_from(i).map_err(|_| format!("{name} index {k} is out of range"))
 }
 
 /// Converts tobj's float type (f32, or f64 with its `use_f64` feature).
@@ -391,37 +542,38 @@ struct Triangulated {
     triangles: Vec<[u32; 3]>,
 }
 
-/// Runs tobj on the validated geometry.
-fn triangulate_with_tobj(g: &Geometry) -> Result<Triangulated, String> {
-    let expected_triangles: usize = g.face_sizes.iter().map(|&n| n - 2).sum();
-    if expected_triangles.saturating_mul(3) > u32::MAX as usize {
-        return Err(format!("{expected_triangles} triangles are too many"));
-    }
+/// Runs tobj on the validated geometry (consumed, so its memory is freed
+/// before tobj's is taken).
+fn triangulate_with_tobj(g: Geometry) -> Result<Triangulated, String> {
+    let expected_triangles = g.triangles;
 
     // Every corner gets a normal index, so tobj keeps normals aligned with
     // positions: corners without one use a zero placeholder at index 1.
     // Leaving out `vt`, `o`, `g` and `usemtl` makes tobj key vertices by
     // (position, normal) alone and keep one model, so vertices are shared
     // across groups and texture seams as the mesh expects.
-    let mut obj =
-        String::with_capacity(32 * (g.positions.len() + g.normals.len() + g.face_sizes.len()));
+    let mut obj = String::with_capacity(
+        36 * (g.positions.len() + g.normals.len()) + 12 * g.corners.len() + 2 * g.face_sizes.len(),
+    );
     obj.push_str("vn 0 0 0\n");
-    // `Display` for f32 prints the shortest text that parses back to the
-    // same value, so the round trip is exact.
+    // `LowerExp` for f32 prints the shortest digits that parse back to the
+    // same value, so the round trip is exact; unlike `Display` it never
+    // writes 45 digits for 1e-45.
     for [x, y, z] in &g.positions {
-        let _ = writeln!(obj, "v {x} {y} {z}");
+        let _ = writeln!(obj, "v {x:e} {y:e} {z:e}");
     }
     for [x, y, z] in &g.normals {
-        let _ = writeln!(obj, "vn {x} {y} {z}");
+        let _ = writeln!(obj, "vn {x:e} {y:e} {z:e}");
     }
     let mut corners = g.corners.iter();
     for &size in &g.face_sizes {
         obj.push('f');
-        for c in corners.by_ref().take(size) {
-            let _ = write!(obj, " {}//{}", c.v + 1, c.vn.map_or(1, |n| n + 2));
+        for c in corners.by_ref().take(size as usize) {
+            let _ = write!(obj, " {}//{}", c.v + 1, c.vn + 1);
         }
         obj.push('\n');
     }
+    drop(g);
 
     // With tobj's `merging` or `reordering` features (which another crate
     // could switch on) the options gain fields; their defaults are right.
@@ -439,11 +591,14 @@ fn triangulate_with_tobj(g: &Geometry) -> Result<Triangulated, String> {
         Err(tobj::LoadError::OpenFileFailed)
     })
     .map_err(|e| format!("tobj rejected the validated geometry: {e}"))?;
+    drop(obj);
 
-    let mut positions = Vec::new();
-    let mut normals = Vec::new();
+    let vertices: usize = models.iter().map(|m| m.mesh.positions.len() / 3).sum();
+    let mut positions = Vec::with_capacity(vertices);
+    let mut normals = Vec::with_capacity(vertices);
     let mut triangles = Vec::with_capacity(expected_triangles);
-    for model in &models {
+    // Each model is freed once copied.
+    for model in models {
         let m = &model.mesh;
         if m.positions.len() % 3 != 0
             || m.normals.len() != m.positions.len()
@@ -491,10 +646,8 @@ mod tests {
 
     #[test]
     fn continuations_and_comments() {
-        let lines = logical_lines("v 1 \\\n 2 3 # c\r\n# a\\\nf 1 2 3\\");
-        let got: Vec<_> = lines
-            .iter()
-            .map(|(n, l)| (*n, l.trim().to_string()))
+        let got: Vec<_> = logical_lines("v 1 \\\n 2 3 # c\r\n# a\\\nf 1 2 3\\")
+            .map(|(n, l)| (n, l.trim().to_string()))
             .collect();
         assert_eq!(
             got,

@@ -3,12 +3,15 @@
 use std::fmt;
 use std::path::PathBuf;
 
+use super::mesh::{MAX_TRIANGLES, MAX_VERTICES};
 use super::{builtin, Mesh};
 use crate::error::{Error, Result};
 
-/// The largest number of triangles a built-in spec may ask for (2²⁶, about
-/// 67 million), so a typo cannot exhaust memory.
-pub const MAX_BUILTIN_TRIANGLES: u64 = 1 << 26;
+/// The largest number of triangles a built-in spec may ask for: the mesh
+/// limit [`MAX_TRIANGLES`] (2²⁶, about 67 million), so a typo cannot
+/// exhaust memory. Vertices are limited to [`MAX_VERTICES`] likewise; both
+/// are checked from the spec's parameters, before anything is built.
+pub const MAX_BUILTIN_TRIANGLES: u64 = MAX_TRIANGLES;
 
 /// A parsed `--mesh` value.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -40,6 +43,30 @@ pub enum MeshSpec {
     Obj(PathBuf),
 }
 
+/// Triangles and vertices of a built-in `sphere:SxR`, `torus:SxR` or
+/// `icosphere:L` (exact, in `u64`, so no parameters overflow).
+fn builtin_counts(spec: &MeshSpec) -> Option<(u64, u64)> {
+    Some(match *spec {
+        // Saturating: the fields are public, so a spec built by hand may
+        // hold parameters `parse` refuses.
+        MeshSpec::Sphere { segments, rings } => {
+            let (s, r) = (segments as u64, rings as u64);
+            (2 * s * r.saturating_sub(1), (r + 1) * (s + 1))
+        }
+        MeshSpec::Torus { segments, rings } => {
+            let (s, r) = (segments as u64, rings as u64);
+            (2 * s * r, (s + 1) * (r + 1))
+        }
+        MeshSpec::Icosphere { levels } => {
+            let k = 4u64.saturating_pow(levels);
+            (k.saturating_mul(20), k.saturating_mul(10).saturating_add(2))
+        }
+        MeshSpec::Cube => (12, 24),
+        MeshSpec::Plane => (2, 4),
+        MeshSpec::Obj(_) => return None,
+    })
+}
+
 fn spec_err(spec: &str, reason: impl Into<String>) -> Error {
     Error::MeshSpec {
         spec: spec.to_string(),
@@ -65,21 +92,41 @@ fn parse_pair(spec: &str, args: &str, what: (&str, &str)) -> Result<(u32, u32)> 
 impl MeshSpec {
     /// Parses a spec. Names of built-ins (`sphere`, `icosphere`, `torus`,
     /// `cube`, `plane`, with or without `:…`) are never taken as paths.
+    ///
+    /// # Errors
+    ///
+    /// [`Error::MeshSpec`] for malformed parameters, [`Error::Limit`] for a
+    /// built-in over [`MAX_TRIANGLES`] triangles or [`MAX_VERTICES`]
+    /// vertices.
     pub fn parse(spec: &str) -> Result<Self> {
         let (name, args) = match spec.split_once(':') {
             Some((n, a)) => (n, Some(a)),
             None => (spec, None),
         };
-        let too_many = |tris: u64| -> Result<()> {
-            if tris > MAX_BUILTIN_TRIANGLES {
-                Err(spec_err(
+        let parsed = Self::parse_unchecked(spec, name, args)?;
+        if let Some((triangles, vertices)) = builtin_counts(&parsed) {
+            if triangles > MAX_BUILTIN_TRIANGLES {
+                return Err(Error::limit(
                     spec,
-                    format!("{tris} triangles is over the limit of {MAX_BUILTIN_TRIANGLES}"),
-                ))
-            } else {
-                Ok(())
+                    "triangles",
+                    triangles,
+                    MAX_BUILTIN_TRIANGLES,
+                ));
             }
-        };
+            if vertices > MAX_VERTICES {
+                return Err(Error::limit(spec, "vertices", vertices, MAX_VERTICES));
+            }
+        }
+        Ok(parsed)
+    }
+
+    /// The triangles and vertices the spec makes, for a built-in; `None`
+    /// for an OBJ file, whose counts are known only once it is read.
+    pub fn counts(&self) -> Option<(u64, u64)> {
+        builtin_counts(self)
+    }
+
+    fn parse_unchecked(spec: &str, name: &str, args: Option<&str>) -> Result<Self> {
         match (name, args) {
             ("sphere", Some(a)) => {
                 let (segments, rings) = parse_pair(spec, a, ("segments", "rings"))?;
@@ -89,7 +136,6 @@ impl MeshSpec {
                         "a UV sphere needs at least 3 segments and 2 rings",
                     ));
                 }
-                too_many(2 * segments as u64 * (rings as u64 - 1))?;
                 Ok(MeshSpec::Sphere { segments, rings })
             }
             ("torus", Some(a)) => {
@@ -100,7 +146,6 @@ impl MeshSpec {
                         "a torus needs at least 3 segments and 3 rings",
                     ));
                 }
-                too_many(2 * segments as u64 * rings as u64)?;
                 Ok(MeshSpec::Torus { segments, rings })
             }
             ("icosphere", Some(a)) => {
@@ -126,7 +171,16 @@ impl MeshSpec {
     }
 
     /// Builds (or loads) the mesh.
+    ///
+    /// # Errors
+    ///
+    /// As [`MeshSpec::parse`] for a spec built by hand with parameters it
+    /// would refuse; as [`super::load_obj`] for a file.
     pub fn load(&self) -> Result<Mesh> {
+        if !matches!(self, MeshSpec::Obj(_)) {
+            // The fields are public: check what `parse` checks.
+            MeshSpec::parse(&self.to_string())?;
+        }
         match self {
             MeshSpec::Sphere { segments, rings } => builtin::uv_sphere(*segments, *rings),
             MeshSpec::Icosphere { levels } => builtin::icosphere(*levels),

@@ -43,8 +43,18 @@
 //! without lights gets the default light; without objects, one default
 //! sphere. [`SceneFile`] is also the form in which command-line flags
 //! override a file: they overwrite its fields before [`SceneFile::build`].
+//!
+//! Limits, each refused with [`Error::Limit`]: a file of at most
+//! [`MAX_SCENE_FILE_BYTES`], at most [`MAX_OBJECTS`] objects and
+//! [`MAX_LIGHTS`] lights, and at most [`crate::geometry::MAX_TRIANGLES`]
+//! triangles and [`crate::geometry::MAX_VERTICES`] vertices over all
+//! objects (an object counts its mesh even when another object shares it).
+//! Nesting deeper than the TOML parser's recursion limit (80 levels of
+//! arrays, tables or dotted keys in toml 0.9) is a parse error naming the
+//! line, never a stack overflow.
 
 use std::collections::HashMap;
+use std::io::Read as _;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
@@ -52,8 +62,8 @@ use glam::{DAffine3, DQuat, DVec3, Vec3};
 use serde::{Deserialize, Serialize};
 
 use super::{Camera, Light, Material, Object, Scene, SpecularModel};
-use crate::error::{Error, Result};
-use crate::geometry::{MeshSpec, VertexNormals};
+use crate::error::{clip, Error, Result};
+use crate::geometry::{MeshSpec, VertexNormals, MAX_TRIANGLES, MAX_VERTICES};
 use crate::render::Cull;
 
 /// A parsed scene file (or a scene described by flags). Every field is
@@ -174,37 +184,105 @@ pub struct BuiltScene {
 /// The default mesh spec.
 pub const DEFAULT_MESH: &str = "sphere:16x8";
 
+/// The largest scene file [`SceneFile::load`] reads: 1 MiB, ample for
+/// [`MAX_OBJECTS`] objects by hand, and a bound on what the TOML parser
+/// holds in memory before the other limits can be checked.
+pub const MAX_SCENE_FILE_BYTES: u64 = 1 << 20;
+
+/// The most objects a scene may have: 1024. The reference ray caster tests
+/// every object for every sample, so the bound keeps a frame's time bounded
+/// too.
+pub const MAX_OBJECTS: usize = 1024;
+
+/// The most lights a scene may have: 64. Every shaded pixel evaluates every
+/// light.
+pub const MAX_LIGHTS: usize = 64;
+
+/// The 1-based line of a byte offset (by bytes, so any offset is safe).
 fn line_of(text: &str, offset: usize) -> usize {
-    text[..offset.min(text.len())].matches('\n').count() + 1
+    let end = offset.min(text.len());
+    text.as_bytes()[..end]
+        .iter()
+        .filter(|&&b| b == b'\n')
+        .count()
+        + 1
+}
+
+/// `msg` with every `` `…` `` quotation in it clipped (the parser quotes
+/// keys and values, which can be megabytes long).
+fn clip_quotes(msg: &str) -> String {
+    msg.split('`')
+        .enumerate()
+        .map(|(i, part)| if i % 2 == 1 { clip(part) } else { part.into() })
+        .collect::<Vec<_>>()
+        .join("`")
 }
 
 impl SceneFile {
     /// Reads and parses a scene file.
+    ///
+    /// # Errors
+    ///
+    /// [`Error::Io`] when it cannot be read or is not UTF-8,
+    /// [`Error::SceneFile`] naming the line for bad TOML or an unknown key,
+    /// [`Error::Limit`] for a file over [`MAX_SCENE_FILE_BYTES`] or with
+    /// more than [`MAX_OBJECTS`] objects or [`MAX_LIGHTS`] lights.
     pub fn load(path: &Path) -> Result<SceneFile> {
-        let text = std::fs::read_to_string(path).map_err(|source| Error::Io {
+        let io = |source| Error::Io {
             path: path.to_path_buf(),
             source,
-        })?;
+        };
+        let subject = || path.display().to_string();
+        let file = std::fs::File::open(path).map_err(io)?;
+        // The size first, then a bounded read for files whose size the
+        // metadata does not tell (`/dev/zero`, a pipe).
+        let len = file.metadata().map_err(io)?.len();
+        if len > MAX_SCENE_FILE_BYTES {
+            return Err(Error::limit(subject(), "bytes", len, MAX_SCENE_FILE_BYTES));
+        }
+        let mut text = String::new();
+        file.take(MAX_SCENE_FILE_BYTES + 1)
+            .read_to_string(&mut text)
+            .map_err(io)?;
+        if text.len() as u64 > MAX_SCENE_FILE_BYTES {
+            let n = text.len() as u64;
+            return Err(Error::limit(subject(), "bytes", n, MAX_SCENE_FILE_BYTES));
+        }
         let mut file = SceneFile::parse(&text).map_err(|(line, reason)| Error::SceneFile {
             path: path.to_path_buf(),
             line,
             reason,
         })?;
+        drop(text);
+        file.check_counts(&subject())?;
         file.base_dir = path.parent().map(Path::to_path_buf);
         Ok(file)
+    }
+
+    /// Refuses more than [`MAX_OBJECTS`] objects or [`MAX_LIGHTS`] lights.
+    fn check_counts(&self, subject: &str) -> Result<()> {
+        if self.objects.len() > MAX_OBJECTS {
+            let n = self.objects.len() as u64;
+            return Err(Error::limit(subject, "objects", n, MAX_OBJECTS as u64));
+        }
+        if self.lights.len() > MAX_LIGHTS {
+            let n = self.lights.len() as u64;
+            return Err(Error::limit(subject, "lights", n, MAX_LIGHTS as u64));
+        }
+        Ok(())
     }
 
     /// Parses scene-file text; errors carry the line and a one-line reason.
     pub fn parse(text: &str) -> Result<SceneFile, (Option<usize>, String)> {
         toml::from_str(text).map_err(|e: toml::de::Error| {
             let line = e.span().map(|s| line_of(text, s.start));
-            let mut msg = e.message().replace('\n', " ").trim().to_string();
+            let mut msg = clip_quotes(e.message().replace('\n', " ").trim());
             // Type errors point at the value but do not say whose it is: take
             // the key from the start of that line.
             let key = line
                 .and_then(|l| text.lines().nth(l - 1))
                 .and_then(|l| l.split_once('='))
-                .map(|(k, _)| k.trim())
+                .map(|(k, _)| clip(k.trim()))
                 .filter(|k| !k.is_empty() && !msg.contains(&format!("`{k}`")));
             if let Some(k) = key {
                 msg = format!("`{k}`: {msg}");
@@ -221,7 +299,16 @@ impl SceneFile {
 
     /// Builds the scene, applying defaults and checking every value. Mesh
     /// specs that repeat are loaded once.
+    ///
+    /// # Errors
+    ///
+    /// [`Error::Value`] naming the key of a bad value, the errors of
+    /// [`MeshSpec::parse`] and [`MeshSpec::load`], and [`Error::Limit`] for
+    /// more than [`MAX_OBJECTS`] objects or [`MAX_LIGHTS`] lights, or more
+    /// than [`MAX_TRIANGLES`] triangles or [`MAX_VERTICES`] vertices over
+    /// all objects (checked from a built-in spec before it is built).
     pub fn build(&self) -> Result<BuiltScene> {
+        self.check_counts("scene")?;
         let bad = |key: &str, reason: &str| Error::value(key, reason);
         let vec3 = |key: &str, v: Option<[f64; 3]>, default: DVec3| -> Result<DVec3> {
             match v {
@@ -277,6 +364,39 @@ impl SceneFile {
         let mut meshes: HashMap<(String, VertexNormals), Arc<crate::geometry::Mesh>> =
             HashMap::new();
         let mut objects = Vec::with_capacity(descs.len());
+        // Triangles and vertices over all objects so far.
+        let mut totals = (0u64, 0u64);
+        let add = |totals: &mut (u64, u64), (t, v): (u64, u64)| -> Result<()> {
+            let (t, v) = (totals.0.saturating_add(t), totals.1.saturating_add(v));
+            if t > MAX_TRIANGLES {
+                return Err(Error::limit(
+                    "scene",
+                    "triangles in all objects",
+                    t,
+                    MAX_TRIANGLES,
+                ));
+            }
+            if v > MAX_VERTICES {
+                return Err(Error::limit(
+                    "scene",
+                    "vertices in all objects",
+                    v,
+                    MAX_VERTICES,
+                ));
+            }
+            *totals = (t, v);
+            Ok(())
+        };
+        // A built-in's counts follow from its spec: a scene of built-ins over
+        // the limits is refused before anything is built. (Bad specs are
+        // reported below, in object order.)
+        let mut planned = (0u64, 0u64);
+        for o in descs {
+            let spec = MeshSpec::parse(o.mesh.as_deref().unwrap_or(DEFAULT_MESH));
+            if let Some(counts) = spec.ok().and_then(|s| s.counts()) {
+                add(&mut planned, counts)?;
+            }
+        }
         for o in descs {
             let spec_text = o.mesh.as_deref().unwrap_or(DEFAULT_MESH);
             let mut spec = MeshSpec::parse(spec_text)?;
@@ -303,6 +423,10 @@ impl SceneFile {
                     m
                 }
             };
+            add(
+                &mut totals,
+                (mesh.triangles().len() as u64, mesh.positions().len() as u64),
+            )?;
             let scale = vec3("object.scale", o.scale, DVec3::ONE)?;
             if scale.x * scale.y * scale.z == 0.0 {
                 return Err(bad("object.scale", "no component may be 0"));
