@@ -2,7 +2,7 @@
 
 use std::path::PathBuf;
 
-use anyhow::{Context, Result};
+use anyhow::Result;
 use clap::Args;
 
 use crate::cli::args::{check_output, SceneArgs};
@@ -28,8 +28,6 @@ pub(super) fn run(a: MeshArgs) -> Result<()> {
         .first()
         .ok_or_else(|| anyhow::anyhow!("the scene has no object"))?;
     let mesh = object.mesh.transformed(object.model.into())?;
-    let mut text = Vec::new();
-    mesh.write_obj(&mut text).context("formatting OBJ")?;
-    shadelab::image::write_atomic(&a.output, &text)?;
+    mesh.save_obj(&a.output)?;
     Ok(())
 }
