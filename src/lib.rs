@@ -9,7 +9,13 @@
 //! [`raster`] (clipping, fixed-point setup, fill rule) →
 //! [`shade`] (the lighting equation, sRGB) →
 //! [`render`](mod@render) (the frame driver and the reference ray caster) →
-//! [`image`] (the RGBA8 framebuffer, PNG).
+//! [`image`] (the RGBA8 framebuffer, PNG and APNG, atomic writes);
+//! then [`compare`] (every mode measured against the reference: `compare`,
+//! `sweep`, `orbit`) → [`report`] (sheets, plots, orbit figures).
+//!
+//! The camera, the shading equation, colour handling, the built-in meshes,
+//! the command line and the definition of every error figure are written
+//! down in `docs/conventions.md` in this repository.
 //!
 //! ```
 //! use shadelab::{geometry::MeshSpec, render, Object, RenderOptions, Scene, Shading};

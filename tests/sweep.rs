@@ -34,11 +34,28 @@ fn default_sweep() -> Vec<SweepRow> {
             scene: sphere_scene(s),
         })
         .collect();
-    let modes = [Shading::Flat, Shading::Gouraud, Shading::Phong, Shading::Exact];
+    let modes = [
+        Shading::Flat,
+        Shading::Gouraud,
+        Shading::Phong,
+        Shading::Exact,
+    ];
     let opts = RenderOptions::new(512, 512, Shading::Phong);
     // Timing is not what these tests check: one frame per row.
-    let s = sweep(&meshes, &modes, &opts, FrameCount::ONCE, Keep::default(), |_, _, _| {}).unwrap();
-    assert_eq!(s.references.len(), 1, "one analytic reference for the whole series");
+    let s = sweep(
+        &meshes,
+        &modes,
+        &opts,
+        FrameCount::ONCE,
+        Keep::default(),
+        |_, _, _| {},
+    )
+    .unwrap();
+    assert_eq!(
+        s.references.len(),
+        1,
+        "one analytic reference for the whole series"
+    );
     assert_eq!(s.rows.len(), SERIES.len() * modes.len());
     s.rows
 }
@@ -64,7 +81,12 @@ fn sweep_figures_say_what_the_seed_says() {
             r.figures.highlight_peak()
         );
     }
-    for m in [Shading::Flat, Shading::Gouraud, Shading::Phong, Shading::Exact] {
+    for m in [
+        Shading::Flat,
+        Shading::Gouraud,
+        Shading::Phong,
+        Shading::Exact,
+    ] {
         // Errors fall as the tessellation grows: the RMSE at every step,
         // the interior (shading) RMSE and the silhouette pixels too.
         for w in SERIES.windows(2) {
@@ -77,15 +99,24 @@ fn sweep_figures_say_what_the_seed_says() {
                 a.figures.rmse,
                 w[0]
             );
-            assert!(b.figures.interior_rmse < a.figures.interior_rmse, "{m} interior {w:?}");
-            assert!(b.figures.coverage_px <= a.figures.coverage_px, "{m} coverage {w:?}");
+            assert!(
+                b.figures.interior_rmse < a.figures.interior_rmse,
+                "{m} interior {w:?}"
+            );
+            assert!(
+                b.figures.coverage_px <= a.figures.coverage_px,
+                "{m} coverage {w:?}"
+            );
         }
     }
     // Phong's RMSE is below Gouraud's at every level from 16x8 up (at 4x2
     // and 8x4 Gouraud's blur happens to sit closer on average), and its
     // interior RMSE is at most half of Gouraud's.
     for mesh in &SERIES[2..] {
-        let (p, g) = (row(&rows, mesh, Shading::Phong), row(&rows, mesh, Shading::Gouraud));
+        let (p, g) = (
+            row(&rows, mesh, Shading::Phong),
+            row(&rows, mesh, Shading::Gouraud),
+        );
         assert!(
             p.figures.rmse < g.figures.rmse,
             "{mesh}: phong {} vs gouraud {}",
@@ -102,9 +133,17 @@ fn sweep_figures_say_what_the_seed_says() {
     // On spheres with exact vertex normals, phong equals exact up to
     // rounding: the interpolated normal is linear in the position.
     for mesh in &SERIES {
-        let (p, e) = (row(&rows, mesh, Shading::Phong), row(&rows, mesh, Shading::Exact));
+        let (p, e) = (
+            row(&rows, mesh, Shading::Phong),
+            row(&rows, mesh, Shading::Exact),
+        );
         let (pf, ef) = (&p.figures, &e.figures);
-        assert!((pf.rmse - ef.rmse).abs() < 0.01, "{mesh}: {} vs {}", pf.rmse, ef.rmse);
+        assert!(
+            (pf.rmse - ef.rmse).abs() < 0.01,
+            "{mesh}: {} vs {}",
+            pf.rmse,
+            ef.rmse
+        );
         assert!((pf.interior_rmse - ef.interior_rmse).abs() < 0.01, "{mesh}");
         assert!(pf.max_error.abs_diff(ef.max_error) <= 1, "{mesh}");
         assert_eq!(pf.coverage_px, ef.coverage_px, "{mesh}");
@@ -116,8 +155,14 @@ fn sweep_figures_say_what_the_seed_says() {
     // The seed's Gouraud failure, in one number: on 16x8 the highlight
     // falls between the vertices and is as good as gone, while Phong keeps
     // all of it. (Measured: gouraud 0.009, phong 1.01.)
-    let g = row(&rows, "sphere:16x8", Shading::Gouraud).figures.highlight_peak().unwrap();
-    let p = row(&rows, "sphere:16x8", Shading::Phong).figures.highlight_peak().unwrap();
+    let g = row(&rows, "sphere:16x8", Shading::Gouraud)
+        .figures
+        .highlight_peak()
+        .unwrap();
+    let p = row(&rows, "sphere:16x8", Shading::Phong)
+        .figures
+        .highlight_peak()
+        .unwrap();
     assert!(g < 0.05, "gouraud peak {g}");
     assert!(p > 0.95, "phong peak {p}");
 }
@@ -131,7 +176,12 @@ fn obj_series_are_measured_against_phong_on_the_finest_mesh() {
     let mut meshes = Vec::new();
     for spec in ["sphere:8x4", "sphere:32x16", "sphere:16x8"] {
         let path = dir.join(format!("{}.obj", spec.replace(':', "-")));
-        MeshSpec::parse(spec).unwrap().load().unwrap().save_obj(&path).unwrap();
+        MeshSpec::parse(spec)
+            .unwrap()
+            .load()
+            .unwrap()
+            .save_obj(&path)
+            .unwrap();
         let mesh = shadelab::geometry::load_obj(&path).unwrap();
         assert!(mesh.surface().is_none());
         meshes.push(SweepMesh {
@@ -142,10 +192,25 @@ fn obj_series_are_measured_against_phong_on_the_finest_mesh() {
     }
     let opts = RenderOptions::new(96, 96, Shading::Phong);
     let modes = [Shading::Gouraud, Shading::Phong];
-    let s = sweep(&meshes, &modes, &opts, FrameCount::ONCE, Keep::default(), |_, _, _| {}).unwrap();
+    let s = sweep(
+        &meshes,
+        &modes,
+        &opts,
+        FrameCount::ONCE,
+        Keep::default(),
+        |_, _, _| {},
+    )
+    .unwrap();
     assert_eq!(s.references.len(), 1);
-    assert!(s.references[0].label.contains("sphere-32x16.obj"), "{}", s.references[0].label);
-    assert!(s.floors[0].is_none(), "a phong reference has no sampling floor");
+    assert!(
+        s.references[0].label.contains("sphere-32x16.obj"),
+        "{}",
+        s.references[0].label
+    );
+    assert!(
+        s.floors[0].is_none(),
+        "a phong reference has no sampling floor"
+    );
     // The finest mesh in phong is the reference itself.
     let finest = s
         .rows
@@ -155,7 +220,15 @@ fn obj_series_are_measured_against_phong_on_the_finest_mesh() {
     assert_eq!(finest.figures.rmse, 0.0);
     assert!(s.rows.iter().all(|r| r.reference.starts_with("phong on")));
     // Asking for a mode that needs an analytic surface is an error.
-    assert!(sweep(&meshes, &[Shading::Exact], &opts, FrameCount::ONCE, Keep::default(), |_, _, _| {}).is_err());
+    assert!(sweep(
+        &meshes,
+        &[Shading::Exact],
+        &opts,
+        FrameCount::ONCE,
+        Keep::default(),
+        |_, _, _| {}
+    )
+    .is_err());
     let _ = std::fs::remove_dir_all(&dir);
 }
 
@@ -165,16 +238,36 @@ fn phong_follows_the_light_and_gouraud_jumps() {
     let arc = Arc::default();
     // On 64x32, Phong's highlight stays within half a pixel of the
     // analytic one at every step of the default arc, with its peak intact.
-    let fine = orbit(&sphere_scene("sphere:64x32"), &[Shading::Phong], &opts, arc, |_, _| {}).unwrap();
+    let fine = orbit(
+        &sphere_scene("sphere:64x32"),
+        &[Shading::Phong],
+        &opts,
+        arc,
+        |_, _| {},
+    )
+    .unwrap();
     let mut worst: f64 = 0.0;
     for (s, (px, peak)) in fine.steps.iter().zip(fine.errors(0, 0)) {
         let px = px.unwrap_or_else(|| panic!("step {}: phong lost the highlight", s.step));
         let peak = peak.expect("the reference has a highlight at every step");
-        assert!(px < 0.5, "step {} at {:.1}°: {px:.3} px", s.step, s.angle_deg);
-        assert!(peak >= 0.9, "step {} at {:.1}°: peak {peak:.3}", s.step, s.angle_deg);
+        assert!(
+            px < 0.5,
+            "step {} at {:.1}°: {px:.3} px",
+            s.step,
+            s.angle_deg
+        );
+        assert!(
+            peak >= 0.9,
+            "step {} at {:.1}°: peak {peak:.3}",
+            s.step,
+            s.angle_deg
+        );
         worst = worst.max(px);
     }
-    eprintln!("64x32 phong: worst {worst:.3} px over {} steps", fine.steps.len());
+    eprintln!(
+        "64x32 phong: worst {worst:.3} px over {} steps",
+        fine.steps.len()
+    );
 
     // On 16x8, Gouraud's highlight sticks to lit vertices and then leaps:
     // its largest step-to-step move dwarfs the reference's, which glides
@@ -193,9 +286,21 @@ fn phong_follows_the_light_and_gouraud_jumps() {
     let phong = largest_jump(&coarse.track(1, 0));
     let lost = coarse.track(0, 0).iter().filter(|p| p.is_none()).count();
     eprintln!("16x8 largest jumps: reference {reference:.2}, gouraud {gouraud:.2}, phong {phong:.2}; gouraud lost at {lost}");
-    assert!(reference > 1.0 && reference < 8.0, "the reference glides: {reference}");
-    assert!(gouraud > 10.0 * reference, "gouraud {gouraud} vs reference {reference}");
-    assert!(phong < 1.5 * reference, "phong {phong} vs reference {reference}");
+    assert!(
+        reference > 1.0 && reference < 8.0,
+        "the reference glides: {reference}"
+    );
+    assert!(
+        gouraud > 10.0 * reference,
+        "gouraud {gouraud} vs reference {reference}"
+    );
+    assert!(
+        phong < 1.5 * reference,
+        "phong {phong} vs reference {reference}"
+    );
     assert!(lost >= 5, "gouraud lost its highlight at {lost} steps only");
-    assert!(coarse.track(1, 0).iter().all(Option::is_some), "phong never loses it");
+    assert!(
+        coarse.track(1, 0).iter().all(Option::is_some),
+        "phong never loses it"
+    );
 }

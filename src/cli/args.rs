@@ -1,4 +1,4 @@
-//! Scene options shared by every subcommand (CONVENTIONS.md's contract).
+//! Scene options shared by every subcommand (the contract of `docs/conventions.md`).
 //!
 //! Every scene flag is optional here so that a `--scene` file can supply
 //! it; the defaults are applied when the scene is built.

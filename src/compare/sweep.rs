@@ -259,9 +259,14 @@ impl Sweep {
 
     /// The fastest row whose RMSE is at most `target` levels, if any.
     pub fn cheapest(&self, target: f64) -> Option<&SweepRow> {
+        self.cheapest_by(target, |f| f.rmse)
+    }
+
+    /// The fastest row whose figure `pick` is at most `target`, if any.
+    pub fn cheapest_by(&self, target: f64, pick: impl Fn(&Figures) -> f64) -> Option<&SweepRow> {
         self.rows
             .iter()
-            .filter(|r| r.figures.rmse <= target)
+            .filter(|r| pick(&r.figures) <= target)
             .min_by(|a, b| a.timing.median_ms.total_cmp(&b.timing.median_ms))
     }
 

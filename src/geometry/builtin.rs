@@ -8,7 +8,7 @@ use glam::{DVec3, Vec3};
 use super::{Mesh, Surface};
 use crate::error::Result;
 
-/// The UV sphere `sphere:SxR` of CONVENTIONS.md: radius 1, `segments` ≥ 3
+/// The UV sphere `sphere:SxR` of `docs/conventions.md`: radius 1, `segments` ≥ 3
 /// around the y axis, `rings` ≥ 2 from the north pole, exact normals,
 /// `2·S·(R−1)` triangles, vertex layout identical to `tools/glref/uvsphere.py`.
 ///

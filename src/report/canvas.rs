@@ -202,6 +202,7 @@ pub(crate) fn polyline(
 }
 
 /// A filled disc of radius `r` at (`x`, `y`), anti-aliased.
+#[cfg_attr(not(feature = "plots"), allow(dead_code))]
 pub(crate) fn disc(pm: &mut Pixmap, x: f32, y: f32, r: f32, colour: [u8; 3]) {
     if let Some(path) = tiny_skia::PathBuilder::from_circle(x, y, r) {
         pm.fill_path(
@@ -226,6 +227,7 @@ pub(crate) fn ring(pm: &mut Pixmap, x: f32, y: f32, r: f32, colour: [u8; 3], wid
 }
 
 /// An opaque pixmap holding an image 1:1.
+#[cfg_attr(not(feature = "plots"), allow(dead_code))]
 pub(crate) fn pixmap_of(img: &Image) -> Option<Pixmap> {
     panel_from_rgb(img.width(), img.height(), |x, y| over_black(img, x, y))
 }

@@ -2,11 +2,9 @@
 //! render beside charts of the error against the light angle, and the
 //! frames of the animation (the modes side by side as the light moves).
 
-use tiny_skia::Pixmap;
-
 use super::canvas::{
-    blit, disc, downscaled, fill_rect, fit_factor, frame, into_image, page, pixmap_of, polyline,
-    ring, text_line, FRAME, INK, MUTED,
+    blit, downscaled, fill_rect, fit_factor, frame, into_image, page, polyline, ring, text_line,
+    FRAME, INK, MUTED,
 };
 use super::text::{self, Fonts};
 use crate::error::Result;
@@ -26,57 +24,62 @@ pub struct Track {
     pub dashed: bool,
 }
 
-/// Largest side of the background render on the figure; larger renders
-/// are shown downscaled by an integer factor.
-const MAX_RENDER: u32 = 560;
-const MARGIN: u32 = 24;
-const GAP: u32 = 24;
-const TITLE_SIZE: f32 = 22.0;
-const TITLE_LH: u32 = 30;
+/// Body text size and line height (captions, legends, notes).
 const BODY_SIZE: f32 = 13.0;
 const BODY_LH: u32 = 18;
-const SUB_SIZE: f32 = 14.0;
-const SUB_LH: u32 = 20;
-
-/// Draws `track` onto the page: the render's top left is at (`ox`, `oy`)
-/// and it is shown at 1/`factor`. A dashed track is a line (lost steps
-/// break it); the others are one dot per step, so a highlight that jumps
-/// from vertex to vertex shows as clusters with gaps, and one that glides
-/// as an even string of dots.
-fn draw_track(pm: &mut Pixmap, t: &Track, ox: u32, oy: u32, factor: u32) {
-    let f = factor as f64;
-    let at = |p: (f64, f64)| (ox as f32 + (p.0 / f) as f32, oy as f32 + (p.1 / f) as f32);
-    if t.dashed {
-        let mut run: Vec<(f32, f32)> = Vec::new();
-        let flush = |run: &mut Vec<(f32, f32)>, pm: &mut Pixmap| {
-            if run.len() > 1 {
-                // A dark casing keeps it visible on light and dark parts
-                // of the render alike.
-                polyline(pm, run, [0, 0, 0], 4.0, Some((6.0, 4.0)));
-                polyline(pm, run, t.colour, 2.0, Some((6.0, 4.0)));
-            }
-            run.clear();
-        };
-        for p in &t.points {
-            match p {
-                Some(p) => run.push(at(*p)),
-                None => flush(&mut run, pm),
-            }
-        }
-        flush(&mut run, pm);
-        return;
-    }
-    for p in t.points.iter().flatten() {
-        let (x, y) = at(*p);
-        disc(pm, x, y, 3.2, [0, 0, 0]);
-        disc(pm, x, y, 2.2, t.colour);
-    }
-}
 
 #[cfg(feature = "plots")]
 mod figure {
     use super::*;
+    use tiny_skia::Pixmap;
+
+    use crate::report::canvas::{disc, pixmap_of};
     use crate::report::plot::Plot;
+
+    /// Largest side of the background render on the figure; larger
+    /// renders are shown downscaled by an integer factor.
+    const MAX_RENDER: u32 = 560;
+    const MARGIN: u32 = 24;
+    const GAP: u32 = 24;
+    const TITLE_SIZE: f32 = 22.0;
+    const TITLE_LH: u32 = 30;
+    const SUB_SIZE: f32 = 14.0;
+    const SUB_LH: u32 = 20;
+
+    /// Draws `track` onto the page: the render's top left is at (`ox`, `oy`)
+    /// and it is shown at 1/`factor`. A dashed track is a line (lost steps
+    /// break it); the others are one dot per step, so a highlight that jumps
+    /// from vertex to vertex shows as clusters with gaps, and one that glides
+    /// as an even string of dots.
+    fn draw_track(pm: &mut Pixmap, t: &Track, ox: u32, oy: u32, factor: u32) {
+        let f = factor as f64;
+        let at = |p: (f64, f64)| (ox as f32 + (p.0 / f) as f32, oy as f32 + (p.1 / f) as f32);
+        if t.dashed {
+            let mut run: Vec<(f32, f32)> = Vec::new();
+            let flush = |run: &mut Vec<(f32, f32)>, pm: &mut Pixmap| {
+                if run.len() > 1 {
+                    // A dark casing keeps it visible on light and dark parts
+                    // of the render alike.
+                    polyline(pm, run, [0, 0, 0], 4.0, Some((6.0, 4.0)));
+                    polyline(pm, run, t.colour, 2.0, Some((6.0, 4.0)));
+                }
+                run.clear();
+            };
+            for p in &t.points {
+                match p {
+                    Some(p) => run.push(at(*p)),
+                    None => flush(&mut run, pm),
+                }
+            }
+            flush(&mut run, pm);
+            return;
+        }
+        for p in t.points.iter().flatten() {
+            let (x, y) = at(*p);
+            disc(pm, x, y, 3.2, [0, 0, 0]);
+            disc(pm, x, y, 2.2, t.colour);
+        }
+    }
 
     /// The orbit figure: the reference render with every track on it
     /// (left) and charts stacked on the right.

@@ -1,4 +1,4 @@
-//! The pinhole camera of CONVENTIONS.md (OpenGL lookAt and perspective).
+//! The pinhole camera of `docs/conventions.md` (OpenGL lookAt and perspective).
 
 use glam::{DMat4, DVec3, DVec4};
 

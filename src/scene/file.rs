@@ -6,7 +6,7 @@
 //! background = [0, 0, 0]   # linear RGB
 //! cull = "none"            # or "back"
 //!
-//! [camera]                 # every key optional (CONVENTIONS.md defaults)
+//! [camera]                 # every key optional (docs/conventions.md defaults)
 //! eye = [0, 0, 3]
 //! target = [0, 0, 0]
 //! up = [0, 1, 0]

@@ -1,4 +1,4 @@
-//! Materials: the coefficients of the CONVENTIONS.md shading equation.
+//! Materials: the coefficients of the shading equation (see [`crate::shade`]).
 
 use glam::Vec3;
 
@@ -51,7 +51,7 @@ pub struct Material {
 }
 
 impl Default for Material {
-    /// The CONVENTIONS.md defaults: albedo (0.8, 0.2, 0.2), ambient 0.05,
+    /// The defaults of `docs/conventions.md`: albedo (0.8, 0.2, 0.2), ambient 0.05,
     /// kd 1, ks 0.5, shininess 64, Phong lobe.
     fn default() -> Self {
         Material {

@@ -1,4 +1,4 @@
-//! The lighting equation of CONVENTIONS.md, in `f32`, world space, local
+//! The lighting equation of [`crate::shade`], in `f32`, world space, local
 //! viewer. Every mode, including the reference, shades through [`shade`],
 //! so error figures measure geometry and normals, not arithmetic.
 

@@ -1,4 +1,21 @@
-//! Shading: the CONVENTIONS.md lighting equation and sRGB encoding.
+//! Shading: the lighting equation and sRGB encoding.
+//!
+//! Every mode, the reference included, shades through this one equation
+//! (the conventions of `docs/conventions.md`), in linear light, in world
+//! space, with a local viewer. At a point `p` with unit normal `n`, each
+//! light gives a unit direction `l` toward it (directional: the normalized
+//! light direction; point: `normalize(position − p)`, no fall-off), and
+//! `v = normalize(eye − p)`:
+//!
+//! ```text
+//! diffuse = kd · albedo · max(0, n·l)
+//! phong:  r = 2(n·l)n − l,       spec = ks · max(0, r·v)^shininess   (0 where n·l ≤ 0)
+//! blinn:  h = normalize(l + v),  spec = ks · max(0, n·h)^shininess   (0 where n·l ≤ 0)
+//! colour  = ambient · albedo + Σ_lights light_colour · (diffuse + spec)
+//! ```
+//!
+//! The colour is clamped to [0, 1] per channel and encoded with the exact
+//! piecewise sRGB curve, then rounded to 8 bits ([`encode_srgb8`]).
 
 pub(crate) mod equation;
 pub(crate) mod lanes;

@@ -5,6 +5,7 @@ use std::time::Instant;
 
 use anyhow::{anyhow, Result};
 use clap::Args;
+use shadelab::compare::metrics::Figures;
 use shadelab::compare::sweep::{default_sweep_modes, sweep, Keep, Sweep, SweepMesh};
 use shadelab::compare::timing::FrameCount;
 use shadelab::geometry::MeshSpec;
@@ -96,35 +97,48 @@ fn mask_image(mask: &[bool], w: u32, h: u32) -> Result<shadelab::Image> {
     shadelab::Image::from_rgba(w, h, data).ok_or_else(|| anyhow!("mask of the wrong size"))
 }
 
-/// The summary lines: the cheapest row for each target RMSE.
+/// The summary lines: the cheapest row for each target RMSE, and for
+/// each target interior RMSE; the sampling floor.
 pub(super) fn summary(s: &Sweep) -> Vec<String> {
-    let mut out =
-        vec!["cheapest mode and mesh for a target RMSE (levels, over covered pixels):".to_string()];
-    for t in TARGETS {
-        out.push(match s.cheapest(t) {
-            Some(r) => format!(
-                "  rmse <= {t:<3}: {} on {} ({} triangles): {:.3} ms (rmse {:.2}, interior {:.2})",
-                r.shading,
-                r.mesh,
-                grouped(r.triangles),
-                r.timing.median_ms,
-                r.figures.rmse,
-                r.figures.interior_rmse
-            ),
-            None => {
-                let best = s
+    let mut out = Vec::new();
+    type Pick = fn(&Figures) -> f64;
+    let figures: [(&str, Pick); 2] = [("rmse", |f| f.rmse), ("interior_rmse", |f| f.interior_rmse)];
+    for (name, pick) in figures {
+        out.push(format!(
+            "cheapest mode and mesh for a target {name} (levels):"
+        ));
+        for t in TARGETS {
+            out.push(match s.cheapest_by(t, pick) {
+                Some(r) => format!(
+                    "  {name} <= {t:<3}: {} on {} ({} triangles): {:.3} ms ({name} {:.2})",
+                    r.shading,
+                    r.mesh,
+                    grouped(r.triangles),
+                    r.timing.median_ms,
+                    pick(&r.figures)
+                ),
+                None => match s
                     .rows
                     .iter()
-                    .min_by(|a, b| a.figures.rmse.total_cmp(&b.figures.rmse));
-                match best {
+                    .min_by(|a, b| pick(&a.figures).total_cmp(&pick(&b.figures)))
+                {
                     Some(b) => format!(
-                        "  rmse <= {t:<3}: not reached (lowest: {} on {}, rmse {:.2})",
-                        b.shading, b.mesh, b.figures.rmse
+                        "  {name} <= {t:<3}: not reached (lowest: {} on {}, {:.2})",
+                        b.shading,
+                        b.mesh,
+                        pick(&b.figures)
                     ),
-                    None => format!("  rmse <= {t:<3}: not reached"),
-                }
-            }
-        });
+                    None => format!("  {name} <= {t:<3}: not reached"),
+                },
+            });
+        }
+    }
+    for f in s.floors.iter().flatten() {
+        out.push(format!(
+            "sampling floor: the true surface sampled once per pixel centre scores rmse {:.2}, interior {:.3}: \
+             no mesh gets below it without anti-aliasing",
+            f.rmse, f.interior_rmse
+        ));
     }
     out
 }

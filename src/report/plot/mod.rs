@@ -144,6 +144,7 @@ impl Chart {
     /// The range of the points (and reference lines) on one axis, padded: 15 % of
     /// the span on linear axes, a factor on log axes (which also drop
     /// points at or below 0, as they cannot be drawn there).
+    #[cfg_attr(not(feature = "plots"), allow(dead_code))]
     fn range(&self, pick: impl Fn(&Point) -> f64, log: bool) -> (f64, f64) {
         let vals: Vec<f64> = self
             .series
