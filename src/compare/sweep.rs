@@ -397,6 +397,7 @@ impl Sweep {
                         .map(|f| ("sampling floor".to_string(), f, [120, 120, 120]))
                         .into_iter()
                         .collect(),
+                    legend: true,
                 }
             };
         let floor =

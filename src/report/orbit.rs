@@ -36,9 +36,6 @@ mod figure {
     use crate::report::canvas::{disc, pixmap_of};
     use crate::report::plot::Plot;
 
-    /// Largest side of the background render on the figure; larger
-    /// renders are shown downscaled by an integer factor.
-    const MAX_RENDER: u32 = 560;
     const MARGIN: u32 = 24;
     const GAP: u32 = 24;
     const TITLE_SIZE: f32 = 22.0;
@@ -81,8 +78,9 @@ mod figure {
         }
     }
 
-    /// The orbit figure: the reference render with every track on it
-    /// (left) and charts stacked on the right.
+    /// The orbit figure: small multiples of the reference render, one
+    /// per mode, each with that mode's track and the reference's (left),
+    /// and charts beside them.
     #[derive(Debug, Clone)]
     pub struct OrbitFigure {
         /// The heading.
@@ -91,25 +89,45 @@ mod figure {
         pub subtitle: Vec<String>,
         /// The reference render the tracks are drawn over.
         pub background: Image,
-        /// The tracks, drawn in order (the last on top).
-        pub tracks: Vec<Track>,
-        /// The charts beside the render (a plot without a heading).
+        /// The reference's tracks (one per object), drawn on every panel.
+        pub reference: Vec<Track>,
+        /// The modes' tracks; tracks with the same name (one mode's
+        /// objects) share a panel.
+        pub modes: Vec<Track>,
+        /// The charts beside the panels (a plot without a heading).
         pub charts: Plot,
         /// Small print under everything.
         pub notes: Vec<String>,
     }
 
     /// Width of the chart column.
-    const CHART_W: u32 = 640;
+    const CHART_W: u32 = 600;
+    /// Largest side of a panel.
+    const PANEL: u32 = 300;
+    /// Panel columns.
+    const COLS: u32 = 2;
+    /// Space for a panel's label.
+    const LABEL_H: u32 = 24;
 
     impl OrbitFigure {
         /// Draws the figure.
         pub fn draw(&self) -> Result<Image> {
             let fonts = Fonts::load()?;
             let bg = &self.background;
-            let factor = fit_factor(bg.width(), bg.height(), MAX_RENDER);
+            let factor = fit_factor(bg.width(), bg.height(), PANEL);
             let (rw, rh) = (bg.width().div_ceil(factor), bg.height().div_ceil(factor));
-            let content_w = rw + GAP + CHART_W;
+            let mut names: Vec<&str> = Vec::new();
+            for t in &self.modes {
+                if !names.contains(&t.name.as_str()) {
+                    names.push(&t.name);
+                }
+            }
+            let n = names.len().max(1) as u32;
+            let cols = COLS.min(n);
+            let rows = n.div_ceil(cols);
+            let grid_w = cols * rw + (cols - 1) * 12;
+            let grid_h = rows * (LABEL_H + rh) + (rows - 1) * 12;
+            let content_w = grid_w + GAP + CHART_W;
             let wrap = |s: &str, size| text::wrap(&fonts.regular, size, s, content_w as f32);
             let subs: Vec<String> = self
                 .subtitle
@@ -118,25 +136,18 @@ mod figure {
                 .collect();
             let notes: Vec<String> = self.notes.iter().flat_map(|s| wrap(s, BODY_SIZE)).collect();
             let top = MARGIN + TITLE_LH + subs.len() as u32 * SUB_LH + 12;
-            // One legend entry per name (a mode's tracks of several
-            // objects share it).
-            let mut legend: Vec<&Track> = Vec::new();
-            for t in &self.tracks {
-                if !legend.iter().any(|l| l.name == t.name) {
-                    legend.push(t);
-                }
-            }
-            let legend_h = BODY_LH * legend.len() as u32;
+            let key_h = 2 * BODY_LH + 8;
             let charts = self.charts.charts.len().max(1) as u32;
-            let body_h = (rh + 12 + legend_h).max(300 * charts);
+            let body_h = (grid_h + key_h).max(260 * charts);
             let width = 2 * MARGIN + content_w;
             let height = top + body_h + 16 + notes.len() as u32 * BODY_LH + MARGIN;
             let mut pm = page(width, height)?;
+            let (m, body) = (MARGIN as f32, BODY_SIZE);
             text_line(
                 &mut pm,
                 &fonts.bold,
                 TITLE_SIZE,
-                MARGIN as f32,
+                m,
                 MARGIN,
                 TITLE_LH,
                 INK,
@@ -144,50 +155,75 @@ mod figure {
             );
             for (i, s) in subs.iter().enumerate() {
                 let y = MARGIN + TITLE_LH + i as u32 * SUB_LH;
+                text_line(&mut pm, &fonts.regular, SUB_SIZE, m, y, SUB_LH, MUTED, s);
+            }
+            let shown = downscaled(bg, factor, rw, rh);
+            for (i, name) in names.iter().enumerate() {
+                let (c, r) = (i as u32 % cols, i as u32 / cols);
+                let x = MARGIN + c * (rw + 12);
+                let y = top + r * (LABEL_H + rh + 12);
+                let colour = self
+                    .modes
+                    .iter()
+                    .find(|t| t.name == *name)
+                    .map_or([0; 3], |t| t.colour);
+                fill_rect(&mut pm, x, y + 6, 10, 10, colour);
                 text_line(
                     &mut pm,
-                    &fonts.regular,
-                    SUB_SIZE,
-                    MARGIN as f32,
+                    &fonts.bold,
+                    14.0,
+                    (x + 16) as f32,
                     y,
-                    SUB_LH,
-                    MUTED,
-                    s,
-                );
-            }
-            if let Some(panel) = downscaled(bg, factor, rw, rh) {
-                blit(&mut pm, &panel, MARGIN, top);
-            }
-            frame(&mut pm, MARGIN, top, rw, rh, FRAME);
-            for t in &self.tracks {
-                draw_track(&mut pm, t, MARGIN, top, factor);
-            }
-            // Legend under the render.
-            for (i, t) in legend.iter().enumerate() {
-                let y = top + rh + 12 + i as u32 * BODY_LH;
-                let mid = (y + BODY_LH / 2) as f32;
-                let x0 = MARGIN as f32;
-                let dash = t.dashed.then_some((5.0, 4.0));
-                polyline(
-                    &mut pm,
-                    &[(x0, mid), (x0 + 28.0, mid)],
-                    [0, 0, 0],
-                    4.0,
-                    dash,
-                );
-                polyline(&mut pm, &[(x0, mid), (x0 + 28.0, mid)], t.colour, 2.0, dash);
-                text_line(
-                    &mut pm,
-                    &fonts.regular,
-                    BODY_SIZE,
-                    x0 + 36.0,
-                    y,
-                    BODY_LH,
+                    LABEL_H - 2,
                     INK,
-                    &t.name,
+                    name,
                 );
+                let py = y + LABEL_H;
+                if let Some(p) = &shown {
+                    blit(&mut pm, p, x, py);
+                }
+                frame(&mut pm, x, py, rw, rh, FRAME);
+                for t in &self.reference {
+                    draw_track(&mut pm, t, x, py, factor);
+                }
+                for t in self.modes.iter().filter(|t| t.name == *name) {
+                    draw_track(&mut pm, t, x, py, factor);
+                }
             }
-            let cx = MARGIN + rw + GAP;
+            // The key under the panels.
+            let ky = top + grid_h + 8;
+            let mid = (ky + BODY_LH / 2) as f32;
+            let seg = [(m, mid), (m + 28.0, mid)];
+            polyline(&mut pm, &seg, [0, 0, 0], 4.0, Some((6.0, 4.0)));
+            polyline(&mut pm, &seg, [255, 255, 255], 2.0, Some((6.0, 4.0)));
+            text_line(
+                &mut pm,
+                &fonts.regular,
+                body,
+                m + 36.0,
+                ky,
+                BODY_LH,
+                INK,
+                "the reference's highlight path",
+            );
+            let ky = ky + BODY_LH;
+            let mid = (ky + BODY_LH / 2) as f32;
+            for k in 0..3 {
+                let x = m + 4.0 + 10.0 * k as f32;
+                disc(&mut pm, x, mid, 3.2, [0, 0, 0]);
+                disc(&mut pm, x, mid, 2.2, [160, 160, 160]);
+            }
+            text_line(
+                &mut pm,
+                &fonts.regular,
+                body,
+                m + 36.0,
+                ky,
+                BODY_LH,
+                INK,
+                "the mode's highlight at each light step",
+            );
+            let cx = MARGIN + grid_w + GAP;
             let img = self.charts.png(CHART_W, body_h)?;
             if let Some(p) = pixmap_of(&img) {
                 blit(&mut pm, &p, cx, top);
@@ -195,16 +231,7 @@ mod figure {
             let ny = top + body_h + 16;
             for (i, n) in notes.iter().enumerate() {
                 let y = ny + i as u32 * BODY_LH;
-                text_line(
-                    &mut pm,
-                    &fonts.regular,
-                    BODY_SIZE,
-                    MARGIN as f32,
-                    y,
-                    BODY_LH,
-                    MUTED,
-                    n,
-                );
+                text_line(&mut pm, &fonts.regular, body, m, y, BODY_LH, MUTED, n);
             }
             into_image(pm)
         }

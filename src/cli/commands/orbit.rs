@@ -132,6 +132,8 @@ fn chart(
         series,
         front: None,
         levels: Vec::new(),
+        // The panels beside the charts name the colours.
+        legend: false,
     }
 }
 
@@ -241,7 +243,7 @@ pub(super) fn run(a: OrbitArgs) -> Result<()> {
     bar.finish_and_clear();
     let anim = anim.ok_or_else(|| anyhow!("no steps"))?.finish()?;
 
-    // The figure.
+    // The figure: one panel per mode.
     let mut tracks = Vec::new();
     for (mi, m) in o.modes.iter().enumerate() {
         for k in 0..o.objects() {
@@ -253,21 +255,14 @@ pub(super) fn run(a: OrbitArgs) -> Result<()> {
             });
         }
     }
-    for k in 0..o.objects() {
-        tracks.push(Track {
-            name: format!(
-                "{} (the truth)",
-                if o.reference == Shading::Reference {
-                    "reference"
-                } else {
-                    "phong reference"
-                }
-            ),
+    let reference_tracks: Vec<Track> = (0..o.objects())
+        .map(|k| Track {
+            name: "reference".into(),
             colour: [255, 255, 255],
             points: o.reference_track(k),
             dashed: true,
-        });
-    }
+        })
+        .collect();
     let label = SceneArgs::mesh_label(&built);
     let reference_jump = (0..o.objects())
         .map(|k| largest_jump(&o.reference_track(k)))
@@ -289,12 +284,13 @@ pub(super) fn run(a: OrbitArgs) -> Result<()> {
         title: format!("shadelab orbit: {label} at {}x{}", built.width, built.height),
         subtitle: vec![
             format!(
-                "The light moves from {:+}° to {:+}° in {} steps, in the plane of the view direction and the scene's light. Left: each mode's highlight centroid at every step (one dot per step: clusters and gaps mean jumps), over the reference render at {:+.1}°.",
+                "The light moves from {:+}° to {:+}° in {} steps, in the plane of the view direction and the scene's light. Left: each mode's highlight centroid at every step, one dot per step (where the dots cluster and leave gaps, the highlight jumps), over the reference render at {:+.1}°.",
                 arc.start_deg, arc.end_deg, arc.steps, arc.angle(background_step)
             ),
         ],
         background,
-        tracks,
+        reference: reference_tracks,
+        modes: tracks,
         charts: Plot {
             title: String::new(),
             subtitle: Vec::new(),

@@ -295,6 +295,9 @@ impl Chart {
                     }),
             )?;
         }
+        if !self.legend {
+            return Ok(());
+        }
         chart
             .configure_series_labels()
             .position(SeriesLabelPosition::UpperRight)

@@ -76,6 +76,9 @@ pub struct Chart {
     pub front: Option<(String, Vec<(f64, f64)>)>,
     /// Horizontal reference lines: legend entry, height, sRGB colour.
     pub levels: Vec<(String, f64, [u8; 3])>,
+    /// Draw a legend in the upper right corner (off where a figure
+    /// explains its colours once for several charts).
+    pub legend: bool,
 }
 
 /// How a plot's charts are arranged.
@@ -174,7 +177,7 @@ impl Chart {
             (lo / 1.6, hi * 1.6)
         } else {
             let span = (hi - lo).max(1e-9 * hi.abs().max(1.0));
-            (lo - 0.15 * span, hi + 0.15 * span)
+            (lo - 0.05 * span, hi + 0.05 * span)
         }
     }
 }
