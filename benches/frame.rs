@@ -89,7 +89,7 @@ fn bunny_path() -> PathBuf {
 fn frame(c: &mut Criterion) {
     let mut g = group(c, "frame");
     let s256 = sphere_scene(256, 128);
-    for shading in [Shading::Phong, Shading::Gouraud] {
+    for shading in [Shading::Phong, Shading::Gouraud, Shading::ExactHit] {
         for threads in [1, 2] {
             let id = format!("1920x1080_sphere256x128_{shading}_t{threads}");
             bench_frame(&mut g, &id, &s256, &opts(1920, 1080, shading, threads));

@@ -27,7 +27,7 @@
 #   res    sphere:256x128 phong, 2 threads, 256x256 … 3840x2160.
 #   skips  shadelab, 1 thread, 1920x1080 sphere:256x128: one sphere vs ten
 #          overlapping spheres back-to-front / front-to-back, ks 0 vs 0.5,
-#          gouraud vs phong.
+#          gouraud vs phong, exact-hit vs phong.
 # Each table cell is the median over the repeats of each run's median frame.
 set -euo pipefail
 
@@ -308,6 +308,7 @@ if has skips; then
         shadelab skips one_phong_ks0 1 phong --scene "$ONE" --ks 0
         shadelab skips one_gouraud 1 gouraud --scene "$ONE"
         shadelab skips one_gouraud_ks0 1 gouraud --scene "$ONE" --ks 0
+        shadelab skips one_exact_hit 1 exact-hit --scene "$ONE"
     done
 fi
 

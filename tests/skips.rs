@@ -6,11 +6,12 @@ use shadelab::geometry::{cube, icosphere, plane, torus, uv_sphere};
 use shadelab::scene::file::SceneFile;
 use shadelab::{Light, Material, Object, RenderOptions, Renderer, Scene, Shading, Skips};
 
-const RASTER: [Shading; 4] = [
+const RASTER: [Shading; 5] = [
     Shading::Flat,
     Shading::Gouraud,
     Shading::Phong,
     Shading::Exact,
+    Shading::ExactHit,
 ];
 
 fn ten_spheres() -> Scene {
@@ -209,7 +210,7 @@ fn every_skip_leaves_every_image_unchanged() {
     ];
     for (name, scene) in scenes() {
         for mode in RASTER {
-            if mode == Shading::Exact && scene.objects.iter().any(|o| o.mesh.surface().is_none()) {
+            if mode.needs_surface() && scene.objects.iter().any(|o| o.mesh.surface().is_none()) {
                 continue;
             }
             let (with, _) = frame(&scene, mode, Skips::ALL);

@@ -33,17 +33,21 @@ pub enum Shading {
     Phong,
     /// The analytic surface's normal at the rasterized point.
     Exact,
+    /// The analytic surface's true hit along the view ray, with its true
+    /// normal; the mesh still decides which pixels are covered.
+    ExactHit,
     /// The analytic surface ray-cast and supersampled: the ground truth.
     Reference,
 }
 
 impl Shading {
     /// Every mode, in the order sheets show them.
-    pub const ALL: [Shading; 5] = [
+    pub const ALL: [Shading; 6] = [
         Shading::Flat,
         Shading::Gouraud,
         Shading::Phong,
         Shading::Exact,
+        Shading::ExactHit,
         Shading::Reference,
     ];
 
@@ -54,6 +58,7 @@ impl Shading {
             Shading::Gouraud => "gouraud",
             Shading::Phong => "phong",
             Shading::Exact => "exact",
+            Shading::ExactHit => "exact-hit",
             Shading::Reference => "reference",
         }
     }
@@ -65,7 +70,10 @@ impl Shading {
 
     /// Whether the mode needs every mesh to carry an analytic surface.
     pub fn needs_surface(self) -> bool {
-        matches!(self, Shading::Exact | Shading::Reference)
+        matches!(
+            self,
+            Shading::Exact | Shading::ExactHit | Shading::Reference
+        )
     }
 }
 
@@ -292,6 +300,7 @@ impl Renderer {
             Shading::Gouraud => frame::draw::<modes::Gouraud>(b, w, scene, opts, rgba)?,
             Shading::Phong => frame::draw::<modes::Phong>(b, w, scene, opts, rgba)?,
             Shading::Exact => frame::draw::<modes::Exact>(b, w, scene, opts, rgba)?,
+            Shading::ExactHit => frame::draw::<modes::ExactHit>(b, w, scene, opts, rgba)?,
             Shading::Reference => {
                 reference::draw(scene, opts, w, rgba, None)?;
                 FrameStats::default()

@@ -32,6 +32,10 @@ pub(crate) struct ObjectUniforms {
     pub extent: f64,
     /// Whether its back faces are culled (asked for, or provably hidden).
     pub cull_back: bool,
+    /// The eye in object space (where `exact-hit` casts its view rays from).
+    pub eye_object: Vec3,
+    /// The eye in world space.
+    pub eye_world: Vec3,
 }
 
 /// An upper bound on how much `m` can lengthen a vector (its spectral
@@ -118,6 +122,8 @@ impl ObjectUniforms {
             normal_matrix: nm.as_mat3(),
             mirrored: o.model.matrix3.determinant() < 0.0,
             surface: o.mesh.surface().copied(),
+            eye_object: o.model.inverse().transform_point3(cam.eye).as_vec3(),
+            eye_world: cam.eye.as_vec3(),
         })
     }
 }
@@ -292,21 +298,123 @@ impl Mode for Exact {
         v: &[R; MAX_VARYINGS],
         _: V3<R>,
     ) -> V3<R> {
-        let p = v3(v, 3);
-        // The gradients of `Surface::gradient`, in f32 lanes. The render
-        // entry point refuses `exact` without a surface.
-        let grad = match o.surface {
-            Some(Surface::Sphere) => p,
-            Some(Surface::Torus { major, minor }) => {
-                let (r2, q2) = ((major * major) as f32, (minor * minor) as f32);
-                let k = p.dot(p) + R::splat(r2 - q2);
-                let radial = V3::new(p.x, R::splat(0.0), p.z).scale(R::splat(8.0 * r2));
-                p.scale(R::splat(4.0) * k).sub(radial)
-            }
-            Some(Surface::Plane { .. }) | None => V3::splat(Vec3::Y),
-        };
+        let grad = surface_gradient(o.surface, v3(v, 3));
         let n = mat3_mul(&o.normal_matrix, grad).normalize_or(V3::splat(Vec3::Z));
         shade_lanes::<R, LOBE>(&o.params, l, v3(v, 0), n)
+    }
+}
+
+/// The analytic surface's true hit along the view ray, shaded there with
+/// its true normal; the mesh only decides which pixels are covered.
+pub(crate) struct ExactHit;
+
+/// Newton steps of [`true_hit`] on the torus.
+const HIT_STEPS: usize = 6;
+
+/// The ray parameter `t` of the first hit of the analytic surface along
+/// `o + t·d` (object space) near `t = 1`, the rasterized point: for a
+/// sphere the near root in closed form (the far one if the eye is
+/// inside), for a torus [`HIT_STEPS`] Newton steps from `t = 1`. Where the
+/// ray misses the surface (a silhouette pixel of a mesh that pokes out of
+/// it) or Newton does not settle within its tolerance, `t = 1`: the
+/// rasterized point, which `exact` shades. A plane's mesh is the plane.
+#[inline(always)]
+fn true_hit<R: Real>(surface: Option<Surface>, o: V3<R>, d: V3<R>) -> R {
+    let one = R::splat(1.0);
+    match surface {
+        Some(Surface::Sphere) => {
+            // a·t² + 2b·t + c = 0 with the cancellation-free near root
+            // c / (−b + √disc) from outside, the far root from inside.
+            let a = d.dot(d);
+            let b = o.dot(d);
+            let c = o.dot(o) - one;
+            let disc = b * b - a * c;
+            let root = disc.max(R::splat(0.0)).sqrt();
+            let near = c * (root - b).recip();
+            let far = (root - b) * a.recip();
+            let t = c.if_positive(near, far);
+            disc.if_positive(t, one)
+        }
+        Some(Surface::Torus { major, minor }) => {
+            let (r2, q2) = ((major * major) as f32, (minor * minor) as f32);
+            let (k0, four_r2) = (R::splat(r2 - q2), R::splat(4.0 * r2));
+            let f_and_slope = |t: R| {
+                let q = o.add(d.scale(t));
+                let k = q.dot(q) + k0;
+                let f = k * k - four_r2 * (q.x * q.x + q.z * q.z);
+                // dF/dt = ∇F(q)·d, ∇F = 4k·q − 8R²(x, 0, z).
+                let g = q
+                    .scale(R::splat(4.0) * k)
+                    .sub(V3::new(q.x, R::splat(0.0), q.z).scale(R::splat(2.0) * four_r2));
+                (f, g.dot(d))
+            };
+            let mut t = one;
+            for _ in 0..HIT_STEPS {
+                let (f, s) = f_and_slope(t);
+                // A flat slope (a grazing ray) takes no step.
+                let safe = (s * s).if_positive(s, one);
+                let step = f * safe.recip();
+                t = (s * s).if_positive(t - step, t);
+            }
+            // Accept a root within 10⁻⁴ of F's scale (R² − r², at most
+            // |F| ~ 1 near the built-in torus), near the rasterized point.
+            let (f, _) = f_and_slope(t);
+            let small = R::splat(1e-4 * (r2 + q2)) - f.max(R::splat(0.0) - f);
+            let near = R::splat(0.5) - (t - one).max(one - t);
+            small.if_positive(near.if_positive(t, one), one)
+        }
+        Some(Surface::Plane { .. }) | None => one,
+    }
+}
+
+impl Mode for ExactHit {
+    // The world position is the view ray's direction: always interpolated.
+    const NVAR: usize = 6;
+    const NEEDS_NORMAL: bool = false;
+    const NEEDS_FACE: bool = false;
+    #[inline(always)]
+    fn vertex<R: Real>(
+        _: &Lighting,
+        _: &ObjectUniforms,
+        world: V3<R>,
+        _: V3<R>,
+        object: V3<R>,
+    ) -> [V3<R>; 2] {
+        [world, object]
+    }
+    #[inline(always)]
+    fn fragment<R: Real, const LOBE: u8>(
+        l: &Lighting,
+        o: &ObjectUniforms,
+        v: &[R; MAX_VARYINGS],
+        _: V3<R>,
+    ) -> V3<R> {
+        let eye_o = V3::splat(o.eye_object);
+        let t = true_hit(o.surface, eye_o, v3(v, 3).sub(eye_o));
+        // An affine map keeps the ray parameter: the world hit is the
+        // same t along the world ray.
+        let eye_w = V3::splat(o.eye_world);
+        let world = eye_w.add(v3(v, 0).sub(eye_w).scale(t));
+        let p = eye_o.add(v3(v, 3).sub(eye_o).scale(t));
+        let n = mat3_mul(&o.normal_matrix, surface_gradient(o.surface, p))
+            .normalize_or(V3::splat(Vec3::Z));
+        shade_lanes::<R, LOBE>(&o.params, l, world, n)
+    }
+}
+
+/// The gradients of [`Surface::gradient`] (up to a positive factor), in
+/// `f32` lanes. The render entry point refuses these modes without a surface.
+#[inline(always)]
+fn surface_gradient<R: Real>(surface: Option<Surface>, p: V3<R>) -> V3<R> {
+    match surface {
+        Some(Surface::Sphere) => p,
+        Some(Surface::Torus { major, minor }) => {
+            let (r2, q2) = ((major * major) as f32, (minor * minor) as f32);
+            let k = p.dot(p) + R::splat(r2 - q2);
+            let radial = V3::new(p.x, R::splat(0.0), p.z).scale(R::splat(8.0 * r2));
+            p.scale(R::splat(4.0) * k).sub(radial)
+        }
+        Some(Surface::Plane { .. }) | None => V3::splat(Vec3::Y),
     }
 }
 

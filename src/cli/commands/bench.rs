@@ -13,7 +13,7 @@ pub(super) const AFTER_HELP: &str = "A frame is everything from the scene's vert
 /// `bench` options.
 #[derive(Debug, Args)]
 pub struct BenchArgs {
-    /// Shading mode: flat, gouraud, phong, exact or reference
+    /// Shading mode: flat, gouraud, phong, exact, exact-hit or reference
     #[arg(long, default_value = "phong", value_parser = parse_shading)]
     pub shading: Shading,
     /// Timed frames

@@ -14,7 +14,7 @@ pub(super) const AFTER_HELP: &str = "With no arguments at all, renders the built
 /// `compare` options.
 #[derive(Debug, Args)]
 pub struct CompareArgs {
-    /// Modes to show, comma-separated (the reference is always added) [default: flat,gouraud,phong,exact]
+    /// Modes to show, comma-separated (the reference is always added) [default: flat,gouraud,phong,exact,exact-hit]
     #[arg(long, value_name = "MODE,...", value_delimiter = ',', value_parser = parse_shading)]
     pub modes: Option<Vec<Shading>>,
     /// Output PNG file

@@ -61,8 +61,10 @@ pub fn run(cli: Cli) -> Result<()> {
 }
 
 fn parse_shading(s: &str) -> Result<Shading, String> {
-    Shading::parse(s)
-        .ok_or_else(|| format!("`{s}` is not one of flat, gouraud, phong, exact, reference"))
+    Shading::parse(s).ok_or_else(|| {
+        let names: Vec<&str> = Shading::ALL.iter().map(|m| m.name()).collect();
+        format!("`{s}` is not one of {}", names.join(", "))
+    })
 }
 
 /// Render options for a built scene: its size and culling, with the

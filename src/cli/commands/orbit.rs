@@ -19,7 +19,7 @@ pub(super) const AFTER_HELP: &str = "The light direction sweeps an arc in the pl
 /// `orbit` options.
 #[derive(Debug, Args)]
 pub struct OrbitArgs {
-    /// Modes to track, comma-separated [default: flat,gouraud,phong,exact; exact only for analytic meshes]
+    /// Modes to track, comma-separated [default: flat,gouraud,phong,exact,exact-hit; the last two only for analytic meshes]
     #[arg(long, value_name = "MODE,...", value_delimiter = ',', value_parser = parse_shading)]
     pub modes: Option<Vec<Shading>>,
     /// Light directions along the arc

@@ -14,7 +14,7 @@ pub(super) const AFTER_HELP: &str = "Examples:\n  shadelab render --shading phon
 /// `render` options.
 #[derive(Debug, Args)]
 pub struct RenderArgs {
-    /// Shading mode: flat, gouraud, phong, exact or reference
+    /// Shading mode: flat, gouraud, phong, exact, exact-hit or reference
     #[arg(long, default_value = "phong", value_parser = parse_shading)]
     pub shading: Shading,
     /// Output PNG file

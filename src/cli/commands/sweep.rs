@@ -39,7 +39,7 @@ pub struct SweepArgs {
     /// Meshes to sweep, comma-separated specs (built-ins or OBJ files) [default: sphere:4x2 to sphere:512x256, doubling]
     #[arg(long, value_name = "SPEC,...", value_delimiter = ',')]
     pub meshes: Option<Vec<String>>,
-    /// Modes to measure, comma-separated [default: flat,gouraud,phong,exact; exact only for analytic meshes]
+    /// Modes to measure, comma-separated [default: flat,gouraud,phong,exact,exact-hit; the last two only for analytic meshes]
     #[arg(long, value_name = "MODE,...", value_delimiter = ',', value_parser = parse_shading)]
     pub modes: Option<Vec<Shading>>,
     /// Output folder (created if missing)
