@@ -30,6 +30,8 @@ pub mod raster;
 pub mod render;
 pub mod scene;
 pub mod shade;
+#[doc(hidden)]
+pub mod simd;
 #[cfg(test)]
 mod test_rng;
 

@@ -53,6 +53,52 @@ fn peeking() -> Scene {
     s
 }
 
+/// Two quads facing the camera a ten-thousandth of their distance apart,
+/// the nearer one drawn last, with `far/near` = 10⁶.
+fn facing_quads() -> Scene {
+    let quad = |z: f64, half: f64, albedo: glam::Vec3| {
+        Object::new(plane().unwrap())
+            .with_trs(
+                DVec3::new(0.0, 0.0, z),
+                DQuat::from_rotation_x(std::f64::consts::FRAC_PI_2),
+                DVec3::splat(half),
+            )
+            .with_material(Material {
+                albedo,
+                ..Material::default()
+            })
+    };
+    let d = 103.0;
+    let mut s = Scene::with_object(quad(3.0 - d * (1.0 + 1e-4), 0.4 * d, glam::Vec3::Y));
+    s.objects.push(quad(3.0 - d, 0.2 * d, glam::Vec3::X));
+    s.camera.near = 1e-3;
+    s.camera.far = 1e3;
+    s
+}
+
+/// Ten spheres near the far plane of a camera with `far/near` = 10⁶,
+/// drawn back to front: the last and nearest, larger, hides most of them
+/// wholly; one peeks out from behind its edge.
+fn far_spheres() -> Scene {
+    let mesh = std::sync::Arc::new(uv_sphere(32, 16).unwrap());
+    let mut s = Scene::default();
+    for k in 0..10 {
+        let (x, r) = match k {
+            9 => (0.0, 150.0),
+            5 => (180.0, 60.0),
+            _ => (2.0 * (k % 3) as f64, 60.0),
+        };
+        s.objects.push(Object::new(mesh.clone()).with_trs(
+            DVec3::new(x, 1.5 * (k % 2) as f64, -900.0 + 30.0 * k as f64),
+            DQuat::IDENTITY,
+            DVec3::splat(r),
+        ));
+    }
+    s.camera.near = 1e-3;
+    s.camera.far = 1e3;
+    s
+}
+
 fn scenes() -> Vec<(&'static str, Scene)> {
     let mut v = vec![
         (
@@ -123,6 +169,8 @@ fn scenes() -> Vec<(&'static str, Scene)> {
     .scene;
     v.push(("multi-object scene file", multi));
     v.push(("spheres peeking out behind one", peeking()));
+    v.push(("facing quads 1e-4 apart, far/near 1e6", facing_quads()));
+    v.push(("ten spheres by the far plane, far/near 1e6", far_spheres()));
     v.push((
         "open plane",
         Scene::with_object(Object::new(plane().unwrap()).with_trs(
@@ -378,6 +426,26 @@ fn hidden_objects_cost_no_triangles() {
         &peeking(),
         Skips {
             hidden_objects: false,
+            ..Skips::ALL
+        },
+    );
+    assert!(img == img_off);
+}
+
+#[test]
+fn hidden_objects_hide_by_the_far_plane_of_a_deep_range() {
+    // The depth bounds keep their margins relative to the depth: at a
+    // ten-thousandth of the near plane's depth, the spheres behind the
+    // nearest one are still found hidden (and `every_skip_…` shows the
+    // image unchanged).
+    let (img, on) = frame(&far_spheres(), Shading::Phong, Skips::ALL);
+    assert_eq!(on.objects_hidden, 8, "{on:?}");
+    let (img_off, _) = frame(
+        &far_spheres(),
+        Shading::Phong,
+        Skips {
+            hidden_objects: false,
+            occlusion: false,
             ..Skips::ALL
         },
     );

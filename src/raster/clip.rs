@@ -1,9 +1,16 @@
 //! Homogeneous clipping against the near and far planes and a guard band.
 //!
 //! Only planes that must be clipped are: near (so w > 0 before the divide),
-//! far (depth stays in range) and a wide guard band in x and y (so window
-//! coordinates fit the fixed-point rasterizer). Everything else the
+//! far (nothing beyond it is drawn) and a wide guard band in x and y (so
+//! window coordinates fit the fixed-point rasterizer). Everything else the
 //! rasterizer's viewport bounding box trims for free.
+//!
+//! The far plane is tested as `w ≤ far` (the clip `w` of a perspective
+//! projection is the distance along the view axis), not as `z ≤ w`: the
+//! same plane, but `w − z` is a difference of two nearly equal values near
+//! the far plane, which in `f32` would place it only to about
+//! 2⁻²⁴·`far/near` of `far` (6 % for `far/near` = 10⁶), where `far − w` is
+//! good to a few ulps of `w`.
 
 use glam::Vec4;
 
@@ -43,6 +50,8 @@ pub(crate) struct Clipper {
     /// Guard-band half-extent in NDC units (≥ 2).
     gx: f32,
     gy: f32,
+    /// The far plane's distance along the view axis.
+    far: f32,
 }
 
 /// What to do with a triangle.
@@ -56,11 +65,14 @@ pub(crate) enum ClipResult {
 }
 
 impl Clipper {
-    pub fn new(width: u32, height: u32) -> Self {
+    /// The clipper of a `width`×`height` viewport with a perspective
+    /// projection whose far plane is at `far`.
+    pub fn new(width: u32, height: u32, far: f32) -> Self {
         let g = super::fixed::GUARD_PX;
         Clipper {
             gx: (g / width as f32).max(2.0),
             gy: (g / height as f32).max(2.0),
+            far,
         }
     }
 
@@ -76,7 +88,7 @@ impl Clipper {
     fn distances(&self, c: Vec4) -> [f32; 6] {
         [
             c.z + c.w,
-            c.w - c.z,
+            self.far - c.w,
             self.gx * c.w - c.x,
             self.gx * c.w + c.x,
             self.gy * c.w - c.y,
@@ -98,12 +110,12 @@ impl Clipper {
 
     /// Bits for the six frustum planes, for trivial rejection.
     #[inline]
-    fn frustum_code(c: Vec4) -> u8 {
+    fn frustum_code(&self, c: Vec4) -> u8 {
         ((c.x > c.w) as u8)
             | (((c.x < -c.w) as u8) << 1)
             | (((c.y > c.w) as u8) << 2)
             | (((c.y < -c.w) as u8) << 3)
-            | (((c.z > c.w) as u8) << 4)
+            | (((c.w > self.far) as u8) << 4)
             | (((c.z < -c.w) as u8) << 5)
     }
 
@@ -114,7 +126,7 @@ impl Clipper {
         if !(a.is_finite() && b.is_finite() && c.is_finite()) {
             return ClipResult::Rejected;
         }
-        if Self::frustum_code(a) & Self::frustum_code(b) & Self::frustum_code(c) != 0 {
+        if self.frustum_code(a) & self.frustum_code(b) & self.frustum_code(c) != 0 {
             return ClipResult::Rejected;
         }
         if self.clip_code(a) | self.clip_code(b) | self.clip_code(c) == 0 {
@@ -167,7 +179,7 @@ mod tests {
 
     #[test]
     fn near_plane_cut_keeps_varyings_linear() {
-        let c = Clipper::new(100, 100);
+        let c = Clipper::new(100, 100, 10.0);
         let tri = [
             v(0.0, 0.0, 0.5, 1.0),
             v(0.5, 0.0, -3.0, -1.0),
@@ -187,7 +199,7 @@ mod tests {
 
     #[test]
     fn rejects_and_accepts() {
-        let c = Clipper::new(100, 100);
+        let c = Clipper::new(100, 100, 10.0);
         let mut out = [Vert::default(); 9];
         let inside = [
             v(0.0, 0.0, 0.0, 1.0),

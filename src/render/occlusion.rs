@@ -7,10 +7,13 @@
 //! bounding sphere can reach already holds something nearer than the
 //! sphere's nearest point. The margins cover the `f32` rounding of the
 //! vertex stage, so a skipped object could not have won a single pixel.
+//!
+//! Depths are those of the depth keys ([`DepthKey`]): larger is nearer.
 
 use glam::{DMat4, DVec3};
 
 use super::bands::BAND_ROWS;
+use super::frame::depth::DepthKey;
 use crate::scene::Camera;
 
 /// Columns per block of the per-band depth bound of the band loop.
@@ -21,17 +24,20 @@ pub(crate) const BLOCK: usize = 8;
 pub(crate) const CELL: usize = 8;
 const CELL_ROWS_PER_BAND: usize = BAND_ROWS / CELL;
 
-/// How far below its smallest vertex depth a triangle's pixel depth can
-/// fall by rounding (steeper triangles clamp their pixel depths instead).
-pub(crate) const Z_SLACK: f32 = 1e-6;
+/// The most a triangle's pixel depth can rise above its largest vertex
+/// depth by rounding, relative to that depth: triangles whose plane could
+/// round by more (steep ones) clamp their pixel depths instead. A
+/// triangle's bound is its largest vertex depth raised by twice this (the
+/// second for the bound's own rounding).
+pub(crate) const Z_SLACK: f32 = 1e-5;
 
 /// Relative error bound of the vertex stage's `f32` clip coordinates,
 /// with a factor of two to spare: a few roundings of products and sums of
 /// entries of the model-view-projection matrix and a vertex.
 const CLIP_EPSILON: f64 = 1e-6;
 
-/// The farthest depth per cell, `f32::INFINITY` where not drawn (there
-/// nothing is hidden).
+/// The farthest depth per cell, 0 (the farthest there is) where not
+/// drawn: there nothing is hidden.
 pub(crate) struct DepthBound {
     /// Cells per row of cells.
     cols: usize,
@@ -45,7 +51,7 @@ impl DepthBound {
         let bands = height.div_ceil(BAND_ROWS);
         DepthBound {
             cols,
-            far: vec![f32::INFINITY; cols * CELL_ROWS_PER_BAND * bands],
+            far: vec![0.0; cols * CELL_ROWS_PER_BAND * bands],
         }
     }
 
@@ -65,8 +71,8 @@ pub(crate) struct Projected {
     /// Inclusive pixel box `[x0, y0, x1, y1]`, clamped to the viewport;
     /// empty (`x0 > x1` or `y0 > y1`) when off screen.
     pub rect: [i32; 4],
-    /// No fragment of the object can be nearer than this window depth.
-    zmin: f32,
+    /// No fragment of the object can be nearer than this depth.
+    near: f32,
     /// Unit view-space direction to the centre.
     dir: DVec3,
     /// Half-angle of the cone from the eye that holds every fragment,
@@ -119,13 +125,15 @@ impl Lens {
         // clip coordinates err by CLIP_EPSILON·|M|·(|p| + 1), and dividing
         // by w ≥ `nearest` spreads it over the window.
         let err = CLIP_EPSILON * mvp_norm * (extent + 1.0) / nearest;
-        if !err.is_finite() {
+        if !err.is_finite() || err >= 0.5 {
             return None;
         }
-        // The window depth of the nearest point; `f32` rounding below.
-        let ndc = (self.proj.z_axis.z * -nearest + self.proj.w_axis.z) / nearest;
-        let z = 0.5 * ndc + 0.5 - err - Z_SLACK as f64;
-        let zmin = (z - 1e-7) as f32;
+        // The depth of the nearest point, raised by the vertices' error (a
+        // vertex's w may be low by `err` of it), the triangles' bounds
+        // (`1 + 2·Z_SLACK`), the vertex stage's and this bound's own `f32`
+        // roundings (a few parts in 10⁷).
+        let d = DepthKey::depth_at(self.near, nearest);
+        let near = (d / (1.0 - err) * (1.0 + 3.0 * Z_SLACK as f64 + 1e-6)) as f32;
         // The box of the projected corners of the sphere's view-aligned
         // cube holds its projection.
         let (mut lo, mut hi) = (glam::DVec2::INFINITY, glam::DVec2::NEG_INFINITY);
@@ -150,7 +158,7 @@ impl Lens {
         let rect = [rect[0].max(0), rect[1].max(0), rect[2], rect[3]];
         Some(Projected {
             rect,
-            zmin,
+            near,
             dir: c / c.length(),
             angle: (radius / c.length()).asin() + margin * self.pixel,
         })
@@ -182,7 +190,8 @@ impl Lens {
                 .take(x1 as usize / CELL + 1)
                 .skip(x0 as usize / CELL)
             {
-                if far < p.zmin {
+                if far > p.near {
+                    // Nearer than the sphere can be: hidden there.
                     continue;
                 }
                 let cx = ((cx * CELL) as f64 + 0.5 * CELL as f64).min(w);
@@ -230,8 +239,8 @@ mod tests {
                 assert!(y >= p.rect[1] as f64 && y <= p.rect[3] as f64 + 1.0);
                 let v = lens.view.transform_point3(q);
                 assert!(v.normalize().dot(p.dir) >= p.angle.cos() - 1e-12);
-                let z = s.z * 0.5 + 0.5;
-                assert!(z >= p.zmin as f64, "{z} < {}", p.zmin);
+                let d = cam.near / -v.z;
+                assert!(d <= p.near as f64, "{d} > {}", p.near);
             }
         }
     }
@@ -257,16 +266,16 @@ mod tests {
         let mut bound = DepthBound::new(320, 240);
         assert!(!lens.hidden(&p, &bound), "nothing drawn hides nothing");
         for f in &mut bound.far {
-            *f = p.zmin - 1e-3;
+            *f = p.near * 1.001;
         }
         assert!(lens.hidden(&p, &bound));
         // One cell near the centre left open is enough to draw in.
         let centre = 120 / CELL * bound.cols + 160 / CELL;
-        bound.far[centre] = p.zmin;
+        bound.far[centre] = p.near;
         assert!(!lens.hidden(&p, &bound));
         // A cell far outside the sphere's reach does not matter.
-        bound.far[centre] = 0.0;
-        bound.far[0] = 1.0;
+        bound.far[centre] = 1.0;
+        bound.far[0] = 0.0;
         assert!(lens.hidden(&p, &bound));
     }
 }

@@ -9,6 +9,8 @@
 
 use std::ops::{Add, Mul, Sub};
 
+use crate::simd::{Portable, Simd};
+
 /// One lane or several, with the operations the lighting equation needs.
 pub(crate) trait Real:
     Copy + Add<Output = Self> + Sub<Output = Self> + Mul<Output = Self>
@@ -186,15 +188,15 @@ impl Real for F8 {
     }
 }
 
-/// Lane `l` of a mask (all ones or all zeros per lane) as bit `l`; `AVX2`
-/// (set only where the CPU has it) makes it one instruction.
+/// Lane `l` of a mask (all ones or all zeros per lane) as bit `l`; with
+/// AVX2 (which `simd` proves), one instruction.
 #[inline(always)]
-pub(crate) fn movemask<const AVX2: bool>(m: [u32; LANES]) -> u32 {
+pub(crate) fn movemask<S: Simd>(simd: S, m: [u32; LANES]) -> u32 {
     #[cfg(target_arch = "x86_64")]
-    if AVX2 {
-        // SAFETY: `AVX2` is only set where the CPU has AVX2.
-        return unsafe { x86::movemask(m) };
+    if let Some(avx2) = simd.avx2() {
+        return x86::movemask(avx2, m);
     }
+    let _ = simd;
     m.iter()
         .enumerate()
         .fold(0, |acc, (l, &x)| acc | ((x >> 31) << l))
@@ -207,28 +209,27 @@ pub(crate) struct Mask(pub [u32; LANES]);
 
 impl Mask {
     /// The lanes of `v` equal to `x`, and the same as bits (lane `l` as
-    /// bit `l`). `AVX2` (set only where the CPU has it) makes it a compare
-    /// and a movemask: the compiler's own rendering of the array version
-    /// took a dozen mask shuffles.
+    /// bit `l`). With AVX2 (`simd` proves it), a compare and a movemask:
+    /// the compiler's own rendering of the array version took a dozen mask
+    /// shuffles.
     #[inline(always)]
-    pub(crate) fn equal<const AVX2: bool>(v: [u32; LANES], x: u32) -> (Mask, u32) {
+    pub(crate) fn equal<S: Simd>(simd: S, v: [u32; LANES], x: u32) -> (Mask, u32) {
         #[cfg(target_arch = "x86_64")]
-        if AVX2 {
-            // SAFETY: `AVX2` is only set where the CPU has AVX2.
-            return unsafe { x86::equal(v, x) };
+        if let Some(avx2) = simd.avx2() {
+            return x86::equal(avx2, v, x);
         }
         let m = Mask(v.map(|i| if i == x { u32::MAX } else { 0 }));
-        (m, movemask::<false>(m.0))
+        (m, movemask(Portable, m.0))
     }
 
     /// `a` where the mask is set, else `b`.
     #[inline(always)]
-    pub(crate) fn select<const AVX2: bool>(self, a: F8, b: F8) -> F8 {
+    pub(crate) fn select<S: Simd>(self, simd: S, a: F8, b: F8) -> F8 {
         #[cfg(target_arch = "x86_64")]
-        if AVX2 {
-            // SAFETY: `AVX2` is only set where the CPU has AVX2.
-            return unsafe { x86::select(self, a, b) };
+        if let Some(avx2) = simd.avx2() {
+            return x86::select(avx2, self, a, b);
         }
+        let _ = simd;
         // Bitwise, so that it vectorizes.
         F8(std::array::from_fn(|i| {
             f32::from_bits((a.0[i].to_bits() & self.0[i]) | (b.0[i].to_bits() & !self.0[i]))
@@ -236,75 +237,103 @@ impl Mask {
     }
 }
 
-/// `table[idx[l]]` for every lane; `AVX2` (set only where the CPU has it)
-/// makes it one gather instruction.
+/// `table[idx[l]]` for every lane; with AVX2 (`simd` proves it), one
+/// gather instruction.
 ///
 /// # Safety
 /// Every index must be below `table.len()` (the AVX2 path does not check).
 #[inline(always)]
-pub(crate) unsafe fn gather<const AVX2: bool>(table: &[u32], idx: [u32; LANES]) -> [u32; LANES] {
+pub(crate) unsafe fn gather<S: Simd>(simd: S, table: &[u32], idx: [u32; LANES]) -> [u32; LANES] {
     #[cfg(target_arch = "x86_64")]
-    if AVX2 {
-        // SAFETY: indices in bounds (the caller's promise), AVX2 present.
-        return unsafe { x86::gather(table, idx) };
+    if let Some(avx2) = simd.avx2() {
+        // SAFETY: indices in bounds (the caller's promise).
+        return unsafe { x86::gather(avx2, table, idx) };
     }
+    let _ = simd;
     idx.map(|i| table[i as usize])
 }
 
+/// The AVX2 forms. Each takes the [`Avx2`](crate::simd::Avx2) token, which exists only where
+/// the CPU has AVX2: that is what makes the calls of the
+/// `#[target_feature]` functions inside sound.
 #[cfg(target_arch = "x86_64")]
 mod x86 {
     use super::{Mask, F8, LANES};
+    use crate::simd::Avx2;
     use std::arch::x86_64::*;
 
-    #[inline]
-    #[target_feature(enable = "avx2")]
-    pub(super) unsafe fn equal(v: [u32; LANES], x: u32) -> (Mask, u32) {
-        let mut out = Mask([0; LANES]);
-        // SAFETY: an unaligned load of eight u32s that exist, and an
-        // aligned store into `out` (32-byte aligned).
-        unsafe {
-            let v = _mm256_loadu_si256(v.as_ptr().cast());
-            let m = _mm256_cmpeq_epi32(v, _mm256_set1_epi32(x as i32));
-            _mm256_store_si256(out.0.as_mut_ptr().cast(), m);
-            (out, _mm256_movemask_ps(_mm256_castsi256_ps(m)) as u32)
+    #[inline(always)]
+    pub(super) fn equal(_: Avx2, v: [u32; LANES], x: u32) -> (Mask, u32) {
+        #[inline]
+        #[target_feature(enable = "avx2")]
+        unsafe fn equal(v: [u32; LANES], x: u32) -> (Mask, u32) {
+            let mut out = Mask([0; LANES]);
+            // SAFETY: an unaligned load of eight u32s that exist, and an
+            // aligned store into `out` (32-byte aligned).
+            unsafe {
+                let v = _mm256_loadu_si256(v.as_ptr().cast());
+                let m = _mm256_cmpeq_epi32(v, _mm256_set1_epi32(x as i32));
+                _mm256_store_si256(out.0.as_mut_ptr().cast(), m);
+                (out, _mm256_movemask_ps(_mm256_castsi256_ps(m)) as u32)
+            }
         }
+        // SAFETY: the token proves AVX2.
+        unsafe { equal(v, x) }
     }
 
-    #[inline]
-    #[target_feature(enable = "avx2")]
-    pub(super) unsafe fn select(m: Mask, a: F8, b: F8) -> F8 {
-        let mut out = F8([0.0; LANES]);
-        // SAFETY: aligned loads and stores of eight-lane values that exist
-        // (both types are 32-byte aligned).
-        unsafe {
-            let m = _mm256_load_ps(m.0.as_ptr().cast());
-            let a = _mm256_load_ps(a.0.as_ptr());
-            let b = _mm256_load_ps(b.0.as_ptr());
-            _mm256_store_ps(out.0.as_mut_ptr(), _mm256_blendv_ps(b, a, m));
+    #[inline(always)]
+    pub(super) fn select(_: Avx2, m: Mask, a: F8, b: F8) -> F8 {
+        #[inline]
+        #[target_feature(enable = "avx2")]
+        unsafe fn select(m: Mask, a: F8, b: F8) -> F8 {
+            let mut out = F8([0.0; LANES]);
+            // SAFETY: aligned loads and stores of eight-lane values that
+            // exist (both types are 32-byte aligned).
+            unsafe {
+                let m = _mm256_load_ps(m.0.as_ptr().cast());
+                let a = _mm256_load_ps(a.0.as_ptr());
+                let b = _mm256_load_ps(b.0.as_ptr());
+                _mm256_store_ps(out.0.as_mut_ptr(), _mm256_blendv_ps(b, a, m));
+            }
+            out
         }
-        out
+        // SAFETY: the token proves AVX2.
+        unsafe { select(m, a, b) }
     }
 
-    #[inline]
-    #[target_feature(enable = "avx2")]
-    pub(super) unsafe fn movemask(m: [u32; LANES]) -> u32 {
-        // SAFETY: an unaligned load of eight u32s that exist.
-        let v = unsafe { _mm256_loadu_si256(m.as_ptr().cast()) };
-        _mm256_movemask_ps(_mm256_castsi256_ps(v)) as u32
+    #[inline(always)]
+    pub(super) fn movemask(_: Avx2, m: [u32; LANES]) -> u32 {
+        #[inline]
+        #[target_feature(enable = "avx2")]
+        unsafe fn movemask(m: [u32; LANES]) -> u32 {
+            // SAFETY: an unaligned load of eight u32s that exist.
+            let v = unsafe { _mm256_loadu_si256(m.as_ptr().cast()) };
+            _mm256_movemask_ps(_mm256_castsi256_ps(v)) as u32
+        }
+        // SAFETY: the token proves AVX2.
+        unsafe { movemask(m) }
     }
 
-    #[inline]
-    #[target_feature(enable = "avx2")]
-    pub(super) unsafe fn gather(table: &[u32], idx: [u32; LANES]) -> [u32; LANES] {
-        let mut out = [0u32; LANES];
-        // SAFETY: unaligned loads and stores of eight u32s that exist; the
-        // gathered indices are in bounds (the caller's promise).
-        unsafe {
-            let i = _mm256_loadu_si256(idx.as_ptr().cast());
-            let g = _mm256_i32gather_epi32::<4>(table.as_ptr().cast(), i);
-            _mm256_storeu_si256(out.as_mut_ptr().cast(), g);
+    /// # Safety
+    /// Every index must be below `table.len()`.
+    #[inline(always)]
+    pub(super) unsafe fn gather(_: Avx2, table: &[u32], idx: [u32; LANES]) -> [u32; LANES] {
+        #[inline]
+        #[target_feature(enable = "avx2")]
+        unsafe fn gather(table: &[u32], idx: [u32; LANES]) -> [u32; LANES] {
+            let mut out = [0u32; LANES];
+            // SAFETY: unaligned loads and stores of eight u32s that exist;
+            // the gathered indices are in bounds (the caller's promise).
+            unsafe {
+                let i = _mm256_loadu_si256(idx.as_ptr().cast());
+                let g = _mm256_i32gather_epi32::<4>(table.as_ptr().cast(), i);
+                _mm256_storeu_si256(out.as_mut_ptr().cast(), g);
+            }
+            out
         }
-        out
+        // SAFETY: the token proves AVX2; the indices are the caller's
+        // promise.
+        unsafe { gather(table, idx) }
     }
 }
 

@@ -10,6 +10,7 @@
 use std::sync::OnceLock;
 
 use super::lanes::{gather, F8, LANES};
+use crate::simd::Simd;
 
 /// The sRGB transfer function (linear → encoded) for `c` in [0, 1].
 pub fn encode_srgb(c: f64) -> f64 {
@@ -148,14 +149,14 @@ impl Encoder {
         level(bits, self.packed[(bits >> SHIFT) as usize]) as u8
     }
 
-    /// [`encode_srgb8`] on eight lanes, as `u32` levels; `AVX2` (set only
-    /// where the CPU has it) gathers the entries in one instruction.
+    /// [`encode_srgb8`] on eight lanes, as `u32` levels; with AVX2 (which
+    /// `simd` proves), the entries are gathered in one instruction.
     #[inline(always)]
-    pub fn encode_lanes<const AVX2: bool>(self, c: F8) -> [u32; LANES] {
+    pub fn encode_lanes<S: Simd>(self, simd: S, c: F8) -> [u32; LANES] {
         let bits = c.0.map(clamped_bits);
         let idx = bits.map(|b| b >> SHIFT);
         // SAFETY: clamped bits are at most 1.0's, whose bucket is the last.
-        let entries = unsafe { gather::<AVX2>(self.packed, idx) };
+        let entries = unsafe { gather(simd, self.packed, idx) };
         std::array::from_fn(|l| level(bits[l], entries[l]))
     }
 }
@@ -163,6 +164,7 @@ impl Encoder {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::simd::{Build, Portable};
 
     #[test]
     fn no_bucket_holds_two_thresholds() {
@@ -218,11 +220,14 @@ mod tests {
         let mut n = 0;
         let check = |lanes: [f32; LANES]| {
             let want = lanes.map(|c| encode_srgb8(c) as u32);
-            assert_eq!(e.encode_lanes::<false>(F8(lanes)), want, "{lanes:?}");
-            #[cfg(target_arch = "x86_64")]
-            if std::arch::is_x86_feature_detected!("avx2") {
-                assert_eq!(e.encode_lanes::<true>(F8(lanes)), want, "{lanes:?}");
-            }
+            assert_eq!(e.encode_lanes(Portable, F8(lanes)), want, "{lanes:?}");
+            // The widest the CPU has (AVX2 where it has it, as on the
+            // machines this was written on).
+            assert_eq!(
+                e.encode_lanes(Build::detect(), F8(lanes)),
+                want,
+                "{lanes:?}"
+            );
         };
         while bits <= 1.0f32.to_bits() {
             lanes[n % LANES] = f32::from_bits(bits);

@@ -2,28 +2,38 @@
 //! eight pixels at a time, then the fragment and the sRGB encoding; and
 //! the same operations for one pixel (forward shading).
 
-use super::*;
+use glam::Vec3;
+
+use super::depth::{DepthKey, LANE_F32};
+use super::setup::{Tri, D};
+use super::{fill, Ctx, MIXED, NONE};
+use crate::raster::clip::MAX_VARYINGS;
+use crate::render::modes::{fragment_dyn, Mode, ObjectUniforms, Varyings};
+use crate::shade::equation::lobe;
+use crate::shade::lanes::{movemask, Mask, Real, F8, LANES, V3};
+use crate::simd::{builds, Simd};
 
 builds! {
-    /// [`shade_rows`] in the widest build the CPU has, a function apart
-    /// from the rasterization: two smaller functions keep the register
-    /// allocation of each loop simpler (measured 3 % fewer instructions).
-    pub(super) fn shade_band_rows [M: Mode, const LOBE: u8] [M, LOBE] const LEVEL;
+    /// [`shade_rows`] in the given build, a function apart from the
+    /// rasterization: two smaller functions keep the register allocation
+    /// of each loop simpler (measured 3 % fewer instructions).
+    pub(super) fn shade_band_rows [M: Mode, const LOBE: u8] [M, LOBE] (simd)
     #[inline(never)]
-    (ctx: &Ctx, keys: &mut [u64], rows: &mut [u8], y0: i32, columns: [i32; 2]) -> usize {
-        shade_rows::<M, LOBE, { LEVEL != PORTABLE }>(ctx, keys, rows, y0, columns)
+    (ctx: &Ctx, keys: &mut [DepthKey], rows: &mut [u8], y0: i32, columns: [i32; 2]) -> usize {
+        shade_rows::<M, LOBE, _>(simd, ctx, keys, rows, y0, columns)
     }
 }
 
 /// Deferred shading of a band's rows from its depth keys, eight pixels at
 /// a time (a short last group is padded with background), leaving every
-/// key read [`CLEAR_KEY`] for the next band. Groups wholly outside the
+/// key read [`DepthKey::CLEAR`] for the next band. Groups wholly outside the
 /// inclusive `columns`, where no triangle of the band reaches, are
 /// background without reading their (clear) keys.
 #[inline(always)]
-pub(super) fn shade_rows<M: Mode, const LOBE: u8, const AVX2: bool>(
+pub(super) fn shade_rows<M: Mode, const LOBE: u8, S: Simd>(
+    simd: S,
     ctx: &Ctx,
-    keys: &mut [u64],
+    keys: &mut [DepthKey],
     rows: &mut [u8],
     y0: i32,
     columns: [i32; 2],
@@ -46,9 +56,14 @@ pub(super) fn shade_rows<M: Mode, const LOBE: u8, const AVX2: bool>(
                 x += LANES as i32;
                 continue;
             }
-            let k = std::array::from_fn(|l| group[l]);
-            group.fill(CLEAR_KEY);
-            let px = shade_group::<M, LOBE, AVX2>(ctx, k, x, y, &mut shaded);
+            // As an array, so that clearing it is one store (not a call
+            // to memset: the clear key is 0).
+            let Ok(group) = <&mut [DepthKey; LANES]>::try_from(group) else {
+                unreachable!("chunks of LANES")
+            };
+            let k = *group;
+            *group = [DepthKey::CLEAR; LANES];
+            let px = shade_group::<M, LOBE, S>(simd, ctx, k, x, y, &mut shaded);
             for (o, p) in out.chunks_exact_mut(4).zip(px) {
                 o.copy_from_slice(&p.to_le_bytes());
             }
@@ -56,10 +71,10 @@ pub(super) fn shade_rows<M: Mode, const LOBE: u8, const AVX2: bool>(
         }
         let (out, group) = (outs.into_remainder(), groups.into_remainder());
         if !group.is_empty() {
-            let mut k = [CLEAR_KEY; LANES];
+            let mut k = [DepthKey::CLEAR; LANES];
             k[..group.len()].copy_from_slice(group);
-            group.fill(CLEAR_KEY);
-            let px = shade_group::<M, LOBE, AVX2>(ctx, k, x, y, &mut shaded);
+            group.fill(DepthKey::CLEAR);
+            let px = shade_group::<M, LOBE, S>(simd, ctx, k, x, y, &mut shaded);
             for (o, p) in out.chunks_exact_mut(4).zip(px) {
                 o.copy_from_slice(&p.to_le_bytes());
             }
@@ -125,25 +140,18 @@ pub(super) fn fragment<M: Mode, R: Real, const LOBE: u8>(
 /// The fragment then runs on all lanes at once when they show one object
 /// (the common case), else pixel by pixel through the same code.
 #[inline(always)]
-pub(super) fn shade_group<M: Mode, const LOBE: u8, const AVX2: bool>(
+pub(super) fn shade_group<M: Mode, const LOBE: u8, S: Simd>(
+    simd: S,
     ctx: &Ctx,
-    keys: [u64; LANES],
+    keys: [DepthKey; LANES],
     x0: i32,
     y: i32,
     shaded: &mut usize,
 ) -> [u32; LANES] {
     let background = u32::from_le_bytes(ctx.background);
-    // Covered lanes hold a depth below 1.0 (the clear key's), so the high
-    // half tells them apart.
-    let empty = keys.map(|k| {
-        if (k >> 32) as u32 == (CLEAR_KEY >> 32) as u32 {
-            u32::MAX
-        } else {
-            0
-        }
-    });
-    let ids: [u32; LANES] = std::array::from_fn(|l| keys[l] as u32 | empty[l]);
-    let mut todo = !movemask::<AVX2>(empty) & ((1 << LANES) - 1);
+    let tags = keys.map(DepthKey::tag);
+    let empty = tags.map(|t| if t == 0 { u32::MAX } else { 0 });
+    let mut todo = !movemask(simd, empty) & ((1 << LANES) - 1);
     if todo == 0 {
         return [background; LANES];
     }
@@ -157,8 +165,9 @@ pub(super) fn shade_group<M: Mode, const LOBE: u8, const AVX2: bool>(
     // not read: it stays 0.
     let skip_world = LOBE == lobe::NONE && M::WORLD_FIRST && ctx.skip_world;
     while todo != 0 {
-        let id = ids[todo.trailing_zeros() as usize];
-        let (hit, bits) = Mask::equal::<AVX2>(ids, id);
+        let tag = tags[todo.trailing_zeros() as usize];
+        let (hit, bits) = Mask::equal(simd, tags, tag);
+        let id = DepthKey::tag_id(tag);
         todo &= !bits;
         let whole = bits == (1 << LANES) - 1;
         let tri = ctx.tri(id);
@@ -173,16 +182,12 @@ pub(super) fn shade_group<M: Mode, const LOBE: u8, const AVX2: bool>(
                 continue;
             }
             let v = (F8::splat(row[k]) + F8::splat(p.a[k]) * t) * inv;
-            *slot = if whole {
-                v
-            } else {
-                hit.select::<AVX2>(v, *slot)
-            };
+            *slot = if whole { v } else { hit.select(simd, v, *slot) };
         }
         if M::NEEDS_FACE {
             let f = ctx.face(id, tri);
             for (slot, x) in face.iter_mut().zip([f.x, f.y, f.z]) {
-                *slot = hit.select::<AVX2>(F8::splat(x), *slot);
+                *slot = hit.select(simd, F8::splat(x), *slot);
             }
         }
         if object == NONE {
@@ -196,11 +201,11 @@ pub(super) fn shade_group<M: Mode, const LOBE: u8, const AVX2: bool>(
         fragment::<M, F8, LOBE>(ctx, o, &var, V3::new(face[0], face[1], face[2]))
     } else {
         let mut c = V3::<F8>::splat(Vec3::ZERO);
-        for (lane, &id) in ids.iter().enumerate() {
-            if id == NONE {
+        for (lane, &tag) in tags.iter().enumerate() {
+            if tag == 0 {
                 continue;
             }
-            let o = &ctx.objects[ctx.tri(id).object as usize];
+            let o = &ctx.objects[ctx.tri(DepthKey::tag_id(tag)).object as usize];
             let v: [f32; MAX_VARYINGS] = std::array::from_fn(|k| var[k].0[lane]);
             let f = V3::new(face[0].0[lane], face[1].0[lane], face[2].0[lane]);
             let r = fragment::<M, f32, LOBE>(ctx, o, &v, f);
@@ -210,9 +215,9 @@ pub(super) fn shade_group<M: Mode, const LOBE: u8, const AVX2: bool>(
     };
     let e = ctx.srgb;
     let (r, g, b) = (
-        e.encode_lanes::<AVX2>(colour.x),
-        e.encode_lanes::<AVX2>(colour.y),
-        e.encode_lanes::<AVX2>(colour.z),
+        e.encode_lanes(simd, colour.x),
+        e.encode_lanes(simd, colour.y),
+        e.encode_lanes(simd, colour.z),
     );
     std::array::from_fn(|l| {
         let px = r[l] | g[l] << 8 | b[l] << 16 | 0xff00_0000;

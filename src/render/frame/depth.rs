@@ -2,35 +2,126 @@
 //! tests for narrow triangles, exact spans for wide ones) and the coarse
 //! depth bounds that occlusion culling compares against.
 
-use super::*;
+use super::setup::Tri;
+use super::{Ctx, OCCLUSION_BLOCK};
+use crate::render::bands::BAND_ROWS;
+use crate::render::occlusion::CELL;
+use crate::shade::lanes::LANES;
+use crate::simd::builds;
 
-/// The empty key: depth 1.0 (the far plane; the test is strict) and id 0.
-pub(super) const CLEAR_KEY: u64 = (0x3f80_0000u64) << 32;
+/// A fragment's depth and triangle id in one integer: the larger key is
+/// the visible fragment, the nearer one or, at equal depth, the one of the
+/// lower id (the earlier triangle), whatever order fragments come in.
+///
+/// The depth is `near / w`, `w` the distance along the view axis (the
+/// clip `w`): 1 at the near plane, `near / far` at the far one, 0 for
+/// nothing. It is a multiple of `1/w`, so it is affine on the screen and a
+/// triangle's plane gives it exactly in form. Kept as an `f32`, its
+/// resolution is relative, at most 2⁻²³ of the distance at every distance
+/// whatever `far / near`, where `z/w` in `[0, 1]` resolves `w` only to
+/// about 2⁻²⁴·`w / near` (a 24-bit buffer likewise): for `far / near` of
+/// 10⁶, a few hundredths of the distance near the far plane.
+///
+/// The key is the depth's bits above the id's complement. Positive floats
+/// order like their bits, so the depth is clamped to the smallest positive
+/// one: every drawn fragment beats the clear key, all zeros. Keys stay
+/// below 2⁶³ (a float's sign bit is clear), so they compare as signed
+/// integers too, which AVX2 has (it lacks unsigned 64-bit comparisons).
+#[derive(Clone, Copy, PartialEq, Eq, Debug)]
+#[repr(transparent)]
+pub(crate) struct DepthKey(u64);
 
-/// The key of a fragment of triangle `tri`. Depth is clamped at 0 so
-/// that its bits order like its value (rounding can put a near-plane
-/// fragment a hair below 0), and at the triangle's `zmin` if `CLAMP`.
-/// (Only steep triangles take the clamp: a variable bound costs the
-/// raster loops a fifth more instructions than the constant 0.)
+/// The smallest positive `f32` (a subnormal), the least depth drawn.
+const LEAST: f32 = f32::from_bits(1);
+
+impl DepthKey {
+    /// The empty key: depth 0 and the largest id, which nothing drawn
+    /// equals.
+    pub(super) const CLEAR: DepthKey = DepthKey(0);
+
+    /// The key of a fragment of triangle `id` at depth `depth` (clamped
+    /// to [`LEAST`]; NaN to that too).
+    #[inline(always)]
+    pub(super) fn new(depth: f32, id: u32) -> DepthKey {
+        DepthKey(((depth.max(LEAST).to_bits() as u64) << 32) | !id as u64)
+    }
+
+    /// The depth of a vertex with `inv_w` = 1/w, for a camera's near
+    /// plane (the vertex stage, in `f32`).
+    #[inline(always)]
+    pub(super) fn vertex_depth(near: f32, inv_w: f32) -> f32 {
+        near * inv_w
+    }
+
+    /// The depth at distance `w` along the view axis, in `f64` (what
+    /// [`vertex_depth`](Self::vertex_depth) computes, before its
+    /// rounding).
+    pub(crate) fn depth_at(near: f64, w: f64) -> f64 {
+        near / w
+    }
+
+    /// The visible one of two keys.
+    #[inline(always)]
+    pub(super) fn nearer(self, o: DepthKey) -> DepthKey {
+        DepthKey((self.0 as i64).max(o.0 as i64) as u64)
+    }
+
+    /// Whether `self` is visible over `o` (and differs from it).
+    #[inline(always)]
+    pub(super) fn beats(self, o: DepthKey) -> bool {
+        (self.0 as i64) > (o.0 as i64)
+    }
+
+    /// The triangle, as a tag: 0 for the clear key (a drawn fragment's
+    /// id is below `u32::MAX`), and equal tags are equal ids, so groups of
+    /// keys can be sorted by triangle without [`id`](Self::id) per lane.
+    #[inline(always)]
+    pub(super) fn tag(self) -> u32 {
+        self.0 as u32
+    }
+
+    /// The triangle id of a tag other than 0.
+    #[inline(always)]
+    pub(super) fn tag_id(tag: u32) -> u32 {
+        !tag
+    }
+
+    /// The triangle id.
+    #[cfg(test)]
+    pub(super) fn id(self) -> u32 {
+        Self::tag_id(self.tag())
+    }
+
+    /// The bits of the key's depth, which order like it.
+    #[inline(always)]
+    fn depth_bits(self) -> u32 {
+        (self.0 >> 32) as u32
+    }
+}
+
+/// The key of a fragment of triangle `tri` at plane depth `z`: clamped,
+/// if `CLAMP`, at the triangle's `near` bound. (Only steep triangles take
+/// that clamp: a variable bound costs the raster loops a fifth more
+/// instructions than the constant one of every key.)
 #[inline(always)]
-pub(super) fn key<const CLAMP: bool>(z: f32, tri: &Tri, id: u32) -> u64 {
-    let z = if CLAMP { z.max(tri.zmin) } else { z.max(0.0) };
-    ((z.to_bits() as u64) << 32) | id as u64
+pub(super) fn key<const CLAMP: bool>(z: f32, tri: &Tri, id: u32) -> DepthKey {
+    let z = if CLAMP { z.min(tri.near) } else { z };
+    DepthKey::new(z, id)
 }
 
 /// The farthest depth of each block of [`OCCLUSION_BLOCK`] columns of a
-/// band's `nrows` rows of `w` keys, into `far`.
-pub(super) fn block_far(keys: &[u64], nrows: usize, w: usize, far: &mut [f32]) {
-    // Depths are at least 0, so their bits order like them: the farthest
-    // per column first (a vertical pass that vectorizes), then per block.
-    let mut column = vec![0u32; w];
-    for row in keys[..nrows * w].chunks_exact(w) {
+/// band's `nrows` rows of `w` keys, into `far` (0 where a pixel is clear).
+pub(super) fn block_far(keys: &[DepthKey], nrows: usize, w: usize, far: &mut [f32]) {
+    // The farthest per column first (a vertical pass that vectorizes),
+    // then per block, on the depths' bits.
+    let mut column: Vec<u32> = keys[..w].iter().map(|k| k.depth_bits()).collect();
+    for row in keys[w..nrows * w].chunks_exact(w) {
         for (c, &k) in column.iter_mut().zip(row) {
-            *c = (*c).max((k >> 32) as u32);
+            *c = (*c).min(k.depth_bits());
         }
     }
     for (f, block) in far.iter_mut().zip(column.chunks(OCCLUSION_BLOCK)) {
-        *f = f32::from_bits(block.iter().copied().fold(0, u32::max));
+        *f = f32::from_bits(block.iter().copied().fold(u32::MAX, u32::min));
     }
 }
 
@@ -38,7 +129,7 @@ pub(super) fn block_far(keys: &[u64], nrows: usize, w: usize, far: &mut [f32]) {
 /// depths clamped if it is steep: what the bands and the depth pre-pass
 /// both draw.
 #[inline(always)]
-pub(super) fn raster_keys(tri: &Tri, t: u32, y0: i32, y1: i32, w: usize, keys: &mut [u64]) {
+pub(super) fn raster_keys(tri: &Tri, t: u32, y0: i32, y1: i32, w: usize, keys: &mut [DepthKey]) {
     if tri.steep {
         raster_steep(tri, t, y0, y1, w, keys);
     } else {
@@ -50,7 +141,7 @@ pub(super) fn raster_keys(tri: &Tri, t: u32, y0: i32, y1: i32, w: usize, keys: &
 /// triangles, out of line so that the hot loops stay as they were.
 #[cold]
 #[inline(never)]
-pub(super) fn raster_steep(tri: &Tri, t: u32, y0: i32, y1: i32, w: usize, keys: &mut [u64]) {
+pub(super) fn raster_steep(tri: &Tri, t: u32, y0: i32, y1: i32, w: usize, keys: &mut [DepthKey]) {
     raster_depth::<true>(tri, t, y0, y1, w, keys);
 }
 
@@ -62,7 +153,7 @@ pub(super) fn raster_depth<const CLAMP: bool>(
     y0: i32,
     y1: i32,
     w: usize,
-    keys: &mut [u64],
+    keys: &mut [DepthKey],
 ) {
     if tri.bbox[2] - tri.bbox[0] < SMALL {
         // Most small triangles are at most four pixels wide.
@@ -82,13 +173,13 @@ pub(super) fn raster_depth<const CLAMP: bool>(
         for g in &mut groups {
             let z = LANE_F32.map(|l| zr + tri.zx * ((x as f32 + l) + 0.5 - tri.x0));
             for (slot, z) in g.iter_mut().zip(z) {
-                *slot = (*slot).min(key::<CLAMP>(z, tri, t));
+                *slot = (*slot).nearer(key::<CLAMP>(z, tri, t));
             }
             x += LANES as i32;
         }
         for slot in groups.into_remainder() {
             let z = zr + tri.zx * (x as f32 + 0.5 - tri.x0);
-            *slot = (*slot).min(key::<CLAMP>(z, tri, t));
+            *slot = (*slot).nearer(key::<CLAMP>(z, tri, t));
             x += 1;
         }
     });
@@ -98,19 +189,26 @@ builds! {
     /// The nearest object's depth in band `b`, reduced to the farthest
     /// depth per cell into `far`, `cols` cells per row of cells (for
     /// [`Skips::hidden_objects`](super::Skips)).
-    pub(super) fn depth_band [] []
-    (ctx: &Ctx, b: usize, keys: &mut [u64], cols: usize, far: &mut [f32]) {
+    pub(super) fn depth_band [] [] (_simd)
+    (ctx: &Ctx, b: usize, keys: &mut [DepthKey], cols: usize, far: &mut [f32]) {
         depth_band_body(ctx, b, keys, cols, far)
     }
 }
 
 #[inline(always)]
-pub(super) fn depth_band_body(ctx: &Ctx, b: usize, keys: &mut [u64], cols: usize, far: &mut [f32]) {
+pub(super) fn depth_band_body(
+    ctx: &Ctx,
+    b: usize,
+    keys: &mut [DepthKey],
+    cols: usize,
+    far: &mut [f32],
+) {
     let w = ctx.width;
     let y_start = b * BAND_ROWS;
     let nrows = BAND_ROWS.min(ctx.height - y_start);
     let keys = &mut keys[..nrows * w + LANES];
-    keys.fill(CLEAR_KEY);
+    // The frame left them clear (see `FrameBuffers::drawn_clear`).
+    debug_assert!(keys.iter().all(|&k| k == DepthKey::CLEAR));
     let (y0, y1) = (y_start as i32, (y_start + nrows) as i32 - 1);
     for &ci in ctx.order {
         for (t, tri) in ctx.binned(ci, b) {
@@ -133,7 +231,7 @@ pub(super) const SMALL: i32 = 16;
 /// holds the band's rows of `w` keys, padded by eight): per row, the three
 /// edge functions on eight pixels at once, exact in `f64` (integers below
 /// 2⁵⁰) and less the fill rule's bias, so exactly the pixels of
-/// [`Setup::span`] pass.
+/// [`Setup::span`](crate::raster::setup::Setup::span) pass.
 #[inline(always)]
 pub(super) fn raster_small<const N: usize, const CLAMP: bool>(
     tri: &Tri,
@@ -141,7 +239,7 @@ pub(super) fn raster_small<const N: usize, const CLAMP: bool>(
     y0: i32,
     y1: i32,
     w: usize,
-    keys: &mut [u64],
+    keys: &mut [DepthKey],
 ) {
     let [bx0, by0, bx1, by1] = tri.bbox;
     let ex = tri.planes.ex;
@@ -164,7 +262,7 @@ pub(super) fn raster_small<const N: usize, const CLAMP: bool>(
             let at = row + x as usize;
             let slots = &mut keys[at..at + N];
             for ((slot, z), inside) in slots.iter_mut().zip(z).zip(inside) {
-                let k = (*slot).min(key::<CLAMP>(z, tri, t));
+                let k = (*slot).nearer(key::<CLAMP>(z, tri, t));
                 *slot = if inside { k } else { *slot };
             }
             x += N as i32;
@@ -177,3 +275,145 @@ pub(super) const LANE_F32: [f32; LANES] = [0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.
 
 /// Lane offsets as `f64`, for exact edge values across a group.
 pub(super) const LANE_F64: [f64; LANES] = [0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0];
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::raster::clip::Vert;
+    use crate::raster::SUBPIXEL_ONE;
+    use crate::render::frame::setup::{screen_of, Chunk, Placement};
+    use crate::render::occlusion::Z_SLACK;
+    use crate::render::Cull;
+
+    #[test]
+    fn nearer_depth_wins_then_lower_id_and_anything_beats_clear() {
+        let k = DepthKey::new(0.5, 7);
+        assert!(DepthKey::new(0.5000001, 9).beats(k), "nearer");
+        assert!(DepthKey::new(0.5, 3).beats(k), "same depth, lower id");
+        assert!(!DepthKey::new(0.4999999, 0).beats(k), "farther");
+        assert!(!k.beats(k));
+        for (a, b) in [(0.5, 0.25), (1.0, 1e-6), (1e-30, 1e-31), (2.0, 1.0)] {
+            for (i, j) in [(0, 1), (5, 5), (9, 2)] {
+                let (x, y) = (DepthKey::new(a, i), DepthKey::new(b, j));
+                assert!(x.beats(y) && x.nearer(y) == x && y.nearer(x) == x);
+            }
+        }
+        // Every drawn key, even at a clamped depth, beats the clear key and
+        // has a tag other than 0; ids round-trip.
+        for (d, id) in [
+            (0.5, 7),
+            (0.0, 0),
+            (-1.0, 5),
+            (-0.0, 5),
+            (f32::NAN, 5),
+            (1e-45, u32::MAX - 1),
+            (f32::MAX, 0),
+        ] {
+            let k = DepthKey::new(d, id);
+            assert!(k.beats(DepthKey::CLEAR), "{d} {id}");
+            assert!(k.tag() != 0 && k.id() == id);
+            assert_eq!(DepthKey::CLEAR.nearer(k), k);
+        }
+        assert_eq!(DepthKey::CLEAR.tag(), 0);
+        // Depth is near/w: the near plane at 1, relative resolution
+        // everywhere.
+        assert_eq!(DepthKey::vertex_depth(0.25, 4.0), 1.0);
+        assert_eq!(DepthKey::depth_at(0.25, 0.25), 1.0);
+    }
+
+    /// The bound that the occlusion tests rely on: on random triangles
+    /// whose vertices lie from the near plane to 10⁶ times farther, no
+    /// pixel depth is nearer than the triangle's `near`, none is 0 or
+    /// below, and where not steep, each is within `Z_SLACK` of the largest
+    /// vertex depth from the exact plane through the snapped vertices.
+    #[test]
+    fn no_pixel_is_nearer_than_its_triangles_bound() {
+        let (w, h) = (200u32, 150u32);
+        let mut rng = crate::test_rng::XorShift::new(0x9e37_79b9_7f4a_7c15);
+        let mut rnd = move || rng.unit_f64();
+        let mut chunk = Chunk::default();
+        let near = 1e-3f32;
+        let (mut steep, mut flat, mut pixels) = (0, 0, 0);
+        for case in 0..3000 {
+            // Vertices at distances from near to 10⁶·near, some triangles
+            // spanning it all, others a narrow range; some slivers.
+            let base = (rnd() * 6.0f64.ln() * 2.3).exp();
+            let spread = if case % 3 == 0 { 1e6 } else { 1.0 + rnd() };
+            let verts: Vec<Vert> = (0..3)
+                .map(|_| {
+                    let cw = (near as f64 * (base * spread.powf(rnd())).min(1e6)) as f32;
+                    let (x, y) = (2.4 * rnd() - 1.2, 2.4 * rnd() - 1.2);
+                    Vert {
+                        clip: glam::Vec4::new(x as f32 * cw, y as f32 * cw, 0.0, cw),
+                        var: [0.0; 6],
+                    }
+                })
+                .collect();
+            let screen =
+                [0, 1, 2].map(|i| screen_of(verts[i].clip, true, w as f32, h as f32, near));
+            if screen.iter().any(|s| s.needs_clip) {
+                continue;
+            }
+            let at = Placement {
+                base: 0,
+                object: 0,
+                mirrored: false,
+                cull: Cull::None,
+                size: (w, h),
+            };
+            chunk.reset(h.div_ceil(BAND_ROWS as u32) as usize);
+            chunk.push(&at, screen, [0, 1, 2], 0, &verts);
+            let Some(tri) = chunk.tris.first() else {
+                continue;
+            };
+            let s = tri.v.map(|i| screen[i as usize]);
+            let zmax = s.iter().map(|q| q.z).fold(0.0, f32::max);
+            assert!(tri.near >= zmax);
+            let (y0, y1) = (tri.bbox[1], tri.bbox[3]);
+            let mut keys = vec![DepthKey::CLEAR; (y1 - y0 + 1) as usize * w as usize + LANES];
+            raster_keys(tri, 0, y0, y1, w as usize, &mut keys);
+            // The exact plane, in f64, through the snapped vertices.
+            let one = SUBPIXEL_ONE as f64;
+            let q = s.map(|v| (v.fixed.x as f64 / one, v.fixed.y as f64 / one, v.z as f64));
+            let area = |a: (f64, f64), b: (f64, f64), c: (f64, f64)| {
+                (b.0 - a.0) * (c.1 - a.1) - (c.0 - a.0) * (b.1 - a.1)
+            };
+            let p = q.map(|v| (v.0, v.1));
+            let total = area(p[0], p[1], p[2]);
+            for (n, k) in keys.iter().enumerate() {
+                if *k == DepthKey::CLEAR {
+                    continue;
+                }
+                let (x, y) = (
+                    (n % w as usize) as f64 + 0.5,
+                    (n / w as usize) as f64 + 0.5 + y0 as f64,
+                );
+                let d = f32::from_bits(k.depth_bits());
+                assert!(d > 0.0 && d <= tri.near, "case {case}: {d} vs {}", tri.near);
+                if !tri.steep {
+                    let c = (x, y);
+                    let l = [
+                        area(c, p[1], p[2]),
+                        area(p[0], c, p[2]),
+                        area(p[0], p[1], c),
+                    ];
+                    let exact = (0..3).map(|i| l[i] * q[i].2).sum::<f64>() / total;
+                    assert!(
+                        (d as f64 - exact).abs() <= Z_SLACK as f64 * zmax as f64,
+                        "case {case}, ({x}, {y}): {d} vs {exact}"
+                    );
+                }
+                pixels += 1;
+            }
+            if tri.steep {
+                steep += 1;
+            } else {
+                flat += 1;
+            }
+        }
+        assert!(
+            steep > 10 && flat > 1000 && pixels > 100_000,
+            "{steep} {flat} {pixels}"
+        );
+    }
+}

@@ -11,29 +11,26 @@
 //! and the occlusion bounds, `deferred` the shading of visible pixels.
 
 mod deferred;
-mod depth;
-mod isa;
+pub(crate) mod depth;
 mod setup;
 
-use deferred::*;
-use depth::*;
-use isa::*;
-use setup::*;
+use deferred::{shade_band_rows, shade_one};
+use depth::{block_far, depth_band, key, raster_keys, DepthKey};
+use setup::{face_normal, screen_of, AttrPlanes, Chunk, Placement, Screen, Stage, Tri, CHUNK};
 
-use glam::{I64Vec2, Vec3};
+use glam::Vec3;
 
 use super::bands::{for_each_with, parallel, BAND_ROWS};
-use super::modes::{fragment_dyn, Mode, ObjectUniforms, Varyings};
-use super::occlusion::{DepthBound, Lens, BLOCK as OCCLUSION_BLOCK, CELL, Z_SLACK};
+use super::modes::{Mode, ObjectUniforms};
+use super::occlusion::{DepthBound, Lens, BLOCK as OCCLUSION_BLOCK};
 use super::pool::Workers;
-use super::{Cull, RenderOptions};
-use crate::raster::clip::{ClipResult, Clipper, Vert, MAX_VARYINGS};
-use crate::raster::setup::{EdgePlanes, Setup, Winding};
-use crate::raster::to_fixed;
+use super::RenderOptions;
+use crate::raster::clip::{ClipResult, Clipper, Vert};
 use crate::scene::Scene;
 use crate::shade::equation::lobe;
-use crate::shade::lanes::{movemask, Mask, Real, F8, LANES, V3};
+use crate::shade::lanes::LANES;
 use crate::shade::{encode_srgb8, encoder, Encoder, Lighting};
+use crate::simd::{builds, prefetch, Build};
 
 /// How many triangles of a bin ahead the band loops prefetch.
 const PREFETCH: usize = 8;
@@ -45,13 +42,11 @@ const MIXED: u8 = u8::MAX;
 
 /// Per-thread band buffers.
 pub(crate) struct Scratch {
-    /// Depth and triangle id packed in one key, `depth_bits << 32 | id`:
-    /// the nearest fragment wins and, at equal depth, the lower id (the
-    /// earlier triangle), whatever order the fragments come in. All
-    /// [`CLEAR_KEY`] between bands: deferred shading clears each key as it
-    /// reads it, which saves a pass over the band (a 1080p band's keys are
-    /// half a megabyte).
-    keys: Vec<u64>,
+    /// The visible fragment of each pixel so far. All [`DepthKey::CLEAR`]
+    /// between bands: deferred shading clears each key as it reads it,
+    /// which saves a pass over the band (a 1080p band's keys are half a
+    /// megabyte).
+    keys: Vec<DepthKey>,
     /// Per 8-column block of the band: the farthest depth drawn so far.
     far: Vec<f32>,
 }
@@ -67,7 +62,11 @@ pub(crate) struct FrameBuffers {
     scratch: Vec<Scratch>,
     /// Per band, the nearest object's depth keys from the hidden-object
     /// pass (`BAND_ROWS·width + LANES` each), which the bands start from.
-    drawn: Vec<u64>,
+    drawn: Vec<DepthKey>,
+    /// Whether every key of `drawn` is [`DepthKey::CLEAR`]: after a frame
+    /// whose bands took their keys from it and shaded them deferred (which
+    /// clears each key read), so the next frame needs no fill of it.
+    drawn_clear: bool,
 }
 
 /// Statistics of the last frame, for tests and benchmarks.
@@ -108,6 +107,8 @@ struct Ctx<'a> {
     /// Per chunk: already in the keys of bands that start from
     /// [`FrameBuffers::drawn`].
     predrawn: &'a [bool],
+    /// The build of the band loops.
+    build: Build,
 }
 
 impl Ctx<'_> {
@@ -125,7 +126,9 @@ impl Ctx<'_> {
     }
 
     /// The triangles of chunk `ci` binned to band `b`, with their ids,
-    /// each prefetched [`PREFETCH`] triangles ahead.
+    /// each prefetched [`PREFETCH`] triangles ahead: the bands read them
+    /// scattered through their chunks, which misses the cache on many
+    /// reads without the prefetch.
     #[inline(always)]
     fn binned(&self, ci: usize, b: usize) -> Binned<'_> {
         Binned {
@@ -154,29 +157,6 @@ impl Ctx<'_> {
     fn face(&self, id: u32, tri: &Tri) -> Vec3 {
         self.chunks[self.chunk_of(id)].faces[tri.face as usize]
     }
-}
-
-/// Asks for the cache lines of `*r` ahead of its use: the bands read the
-/// triangles of their bins scattered through their chunks (a bunny's band
-/// missed the cache on a third of its triangle reads; prefetching them
-/// took 9 % off its frame).
-#[inline(always)]
-pub(super) fn prefetch<T>(r: &T) {
-    let p = (r as *const T).cast::<i8>();
-    #[cfg(target_arch = "x86_64")]
-    // SAFETY: prefetching reads nothing and cannot fault; the addresses
-    // are bytes of `*r`.
-    #[allow(unused_unsafe)]
-    unsafe {
-        use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};
-        let size = std::mem::size_of::<T>().max(1);
-        for offset in (0..size).step_by(64) {
-            _mm_prefetch::<_MM_HINT_T0>(p.add(offset));
-        }
-        _mm_prefetch::<_MM_HINT_T0>(p.add(size - 1));
-    }
-    #[cfg(not(target_arch = "x86_64"))]
-    let _ = p;
 }
 
 /// The iterator of [`Ctx::binned`] (a struct, so that its step is
@@ -219,7 +199,10 @@ pub(crate) fn draw<M: Mode>(
         .map(|o| ObjectUniforms::new(o, view_proj, scene, opts))
         .collect::<crate::Result<Vec<_>>>()?;
     let lighting = Lighting::new(scene);
-    let clipper = Clipper::new(width, height);
+    let clipper = Clipper::new(width, height, cam.far as f32);
+    // Detected once, on the calling thread (whose cap tests may set), for
+    // every stage on whatever thread.
+    let build = Build::detect();
     let threads = super::bands::thread_count(opts.threads);
     let bands = (height as usize).div_ceil(BAND_ROWS);
 
@@ -277,9 +260,11 @@ pub(crate) fn draw<M: Mode>(
         workers,
         threads,
         size: (width, height),
+        near: cam.near as f32,
+        build,
     };
     let make = || Scratch {
-        keys: vec![CLEAR_KEY; BAND_ROWS * width as usize + LANES],
+        keys: vec![DepthKey::CLEAR; BAND_ROWS * width as usize + LANES],
         far: vec![0.0; (width as usize).div_ceil(OCCLUSION_BLOCK)],
     };
     let mut todo: Vec<bool> = objects.iter().map(|u| u.visible).collect();
@@ -330,7 +315,12 @@ pub(crate) fn draw<M: Mode>(
         let order: Vec<usize> = (0..jobs.len()).filter(|&ci| jobs[ci].0 == first).collect();
         let mut bound = DepthBound::new(width as usize, height as usize);
         let cols = bound.cols();
-        buf.drawn.resize(bands * stride, CLEAR_KEY);
+        if !buf.drawn_clear {
+            buf.drawn.fill(DepthKey::CLEAR);
+        }
+        buf.drawn.resize(bands * stride, DepthKey::CLEAR);
+        // Clear again only once the bands have read (and so cleared) it.
+        buf.drawn_clear = false;
         let ctx = Ctx {
             chunks: &buf.chunks,
             order: &order,
@@ -345,6 +335,7 @@ pub(crate) fn draw<M: Mode>(
             skips: opts.skips,
             skip_world: false,
             predrawn: &[],
+            build,
         };
         let work: Vec<_> = bound
             .bands_mut()
@@ -353,7 +344,7 @@ pub(crate) fn draw<M: Mode>(
             .filter(|(b, _)| wanted[*b])
             .collect();
         parallel(workers, threads, work, |(b, (far, keys))| {
-            depth_band(&ctx, b, keys, cols, far)
+            depth_band(ctx.build, &ctx, b, keys, cols, far)
         });
         if opts.skips.deferred_shading {
             // Forward shading must see every fragment drawn: there the
@@ -399,7 +390,7 @@ pub(crate) fn draw<M: Mode>(
         let first = buf.verts.len() as u32;
         for p in &poly[..n] {
             buf.verts.push(*p);
-            buf.screen.push(screen_of(p.clip, true, wf, hf));
+            buf.screen.push(screen_of(p.clip, true, wf, hf, stage.near));
         }
         for k in 1..n as u32 - 1 {
             let sub = [first, first + k, first + k + 1];
@@ -458,22 +449,23 @@ pub(crate) fn draw<M: Mode>(
         skips: opts.skips,
         skip_world: opts.skips.specialize_materials && lighting.all_directional(),
         predrawn: &predrawn,
+        build,
     };
     let shared_lobe = objects
         .first()
         .map(|o| o.lobe)
         .filter(|l| objects.iter().all(|o| o.lobe == *l));
     let shaded = std::sync::atomic::AtomicUsize::new(0);
-    let run = |(b, (rows, pre)): (usize, (&mut [u8], Option<&mut [u64]>)), s: &mut Scratch| {
+    let run = |(b, (rows, pre)): (usize, (&mut [u8], Option<&mut [DepthKey]>)), s: &mut Scratch| {
         let n = match shared_lobe {
-            Some(lobe::NONE) => band::<M, { lobe::NONE }>(&ctx, b, rows, pre, s),
-            Some(lobe::PHONG) => band::<M, { lobe::PHONG }>(&ctx, b, rows, pre, s),
-            Some(lobe::BLINN) => band::<M, { lobe::BLINN }>(&ctx, b, rows, pre, s),
-            _ => band::<M, MIXED>(&ctx, b, rows, pre, s),
+            Some(lobe::NONE) => band::<M, { lobe::NONE }>(build, &ctx, b, rows, pre, s),
+            Some(lobe::PHONG) => band::<M, { lobe::PHONG }>(build, &ctx, b, rows, pre, s),
+            Some(lobe::BLINN) => band::<M, { lobe::BLINN }>(build, &ctx, b, rows, pre, s),
+            _ => band::<M, MIXED>(build, &ctx, b, rows, pre, s),
         };
         shaded.fetch_add(n, std::sync::atomic::Ordering::Relaxed);
     };
-    let pre: Vec<Option<&mut [u64]>> = if predrawn_bands.contains(&true) {
+    let pre: Vec<Option<&mut [DepthKey]>> = if predrawn_bands.contains(&true) {
         buf.drawn
             .chunks_mut(stride)
             .zip(&predrawn_bands)
@@ -496,6 +488,11 @@ pub(crate) fn draw<M: Mode>(
         work.sort_by_key(|(b, _)| std::cmp::Reverse(loads[*b]));
     }
     for_each_with(work, workers, threads, &mut buf.scratch, make, run);
+    if !candidates.is_empty() {
+        // The bands that took their keys from `drawn` cleared them (if
+        // deferred); the rest of it was not written this frame.
+        buf.drawn_clear = opts.skips.deferred_shading;
+    }
     Ok(FrameStats {
         triangles_in,
         triangles_setup: buf.chunks.iter().map(|c| c.tris.len()).sum(),
@@ -508,8 +505,8 @@ builds! {
     /// Rasterizes and shades one band; returns the number of shaded
     /// pixels. `pre`, where given, holds the band's keys of the chunks
     /// marked `predrawn`.
-    fn band [M: Mode, const LOBE: u8] [M, LOBE]
-    (ctx: &Ctx, b: usize, rows: &mut [u8], pre: Option<&mut [u64]>, s: &mut Scratch) -> usize {
+    fn band [M: Mode, const LOBE: u8] [M, LOBE] (_simd)
+    (ctx: &Ctx, b: usize, rows: &mut [u8], pre: Option<&mut [DepthKey]>, s: &mut Scratch) -> usize {
         band_body::<M, LOBE>(ctx, b, rows, pre, s)
     }
 }
@@ -519,7 +516,7 @@ fn band_body<M: Mode, const LOBE: u8>(
     ctx: &Ctx,
     b: usize,
     rows: &mut [u8],
-    pre: Option<&mut [u64]>,
+    pre: Option<&mut [DepthKey]>,
     s: &mut Scratch,
 ) -> usize {
     let w = ctx.width;
@@ -541,7 +538,7 @@ fn band_body<M: Mode, const LOBE: u8>(
     // A renderer may be reused at another size: grow the scratch to fit.
     let blocks = w.div_ceil(OCCLUSION_BLOCK);
     if s.keys.len() < nrows * w + LANES || s.far.len() < blocks {
-        s.keys.resize(nrows * w + LANES, CLEAR_KEY);
+        s.keys.resize(nrows * w + LANES, DepthKey::CLEAR);
         s.far.resize(blocks, 0.0);
     }
     // A group of eight may start at the last pixel: pad by eight.
@@ -553,9 +550,9 @@ fn band_body<M: Mode, const LOBE: u8>(
             let k = &mut s.keys[..nrows * w + LANES];
             // Deferred shading left them clear (the padding is never drawn).
             if !deferred {
-                k.fill(CLEAR_KEY);
+                k.fill(DepthKey::CLEAR);
             }
-            debug_assert!(k.iter().all(|&x| x == CLEAR_KEY));
+            debug_assert!(k.iter().all(|&x| x == DepthKey::CLEAR));
             k
         }
     };
@@ -578,13 +575,13 @@ fn band_body<M: Mode, const LOBE: u8>(
         }
         for (t, tri) in ctx.binned(ci, b) {
             if bounded {
-                // Hidden if every pixel it could cover is already nearer than
-                // its nearest vertex (less the plane's rounding).
+                // Hidden if every pixel it could cover is already nearer
+                // than any of its pixels can be.
                 let (b0, b1) = (
                     tri.bbox[0] as usize / OCCLUSION_BLOCK,
                     tri.bbox[2] as usize / OCCLUSION_BLOCK,
                 );
-                if s.far[b0..=b1].iter().all(|&f| f < tri.zmin - Z_SLACK) {
+                if s.far[b0..=b1].iter().all(|&f| f > tri.near) {
                     continue;
                 }
             }
@@ -604,7 +601,7 @@ fn band_body<M: Mode, const LOBE: u8>(
                     } else {
                         key::<false>(z, tri, t)
                     };
-                    if k < keys[i] {
+                    if k.beats(keys[i]) {
                         keys[i] = k;
                         // Forward shading: every fragment that passes, as drawn.
                         forward_shaded += 1;
@@ -619,7 +616,7 @@ fn band_body<M: Mode, const LOBE: u8>(
         return forward_shaded;
     }
     let keys = &mut keys[..nrows * w];
-    shade_band_rows::<M, LOBE>(ctx, keys, rows, y0, columns)
+    shade_band_rows::<M, LOBE>(ctx.build, ctx, keys, rows, y0, columns)
 }
 
 /// Fills RGBA8 pixels with one colour, 32 bytes at a time.
@@ -636,37 +633,30 @@ fn fill(rgba: &mut [u8], colour: [u8; 4]) {
 }
 
 #[cfg(test)]
-pub(crate) mod tests {
+mod tests {
     use glam::{DAffine3, DVec3};
 
-    use super::Isa;
     use crate::geometry::{icosphere, torus, uv_sphere};
+    use crate::simd::{with_isa, Isa};
     use crate::{Light, Material, Object, RenderOptions, Renderer, Scene, Shading, SpecularModel};
 
-    thread_local! {
-        /// The widest build of the band loops this thread may run (the
-        /// frame runs on it when `threads` is 1).
-        pub(crate) static CAP: std::cell::Cell<Isa> = const { std::cell::Cell::new(Isa::Avx512) };
-    }
-
-    fn frame(scene: &Scene, mode: Shading, cap: Isa) -> Vec<u8> {
-        CAP.with(|c| c.set(cap));
+    fn frame(scene: &Scene, mode: Shading, cap: Isa, threads: usize) -> Vec<u8> {
         let opts = RenderOptions {
-            threads: 1,
+            threads,
             ..RenderOptions::new(203, 150, mode)
         };
-        let img = Renderer::new().render(scene, &opts).unwrap();
-        CAP.with(|c| c.set(Isa::Avx512));
+        let img = with_isa(cap, || Renderer::new().render(scene, &opts).unwrap());
         img.as_rgba().to_vec()
     }
 
     /// The AVX2 build (gathers, movemasks, 256-bit lanes), the AVX-512 one
-    /// and the portable one give the same bits. Meaningful where the CPU
-    /// has them, as on the machines this was written on (AVX-512); a build
-    /// the CPU lacks falls back to the next narrower one.
+    /// and the portable one give the same bits, each forced through
+    /// [`with_isa`]. Meaningful where the CPU has them, as on the machines
+    /// this was written on (AVX-512); a build the CPU lacks falls back to
+    /// the next narrower one.
     #[test]
     fn every_build_agrees_bit_for_bit() {
-        eprintln!("widest build on this CPU: {:?}", Isa::best());
+        eprintln!("widest build on this CPU: {:?}", Isa::cpu());
         let glossy = Scene::with_object(Object::new(uv_sphere(48, 24).unwrap()));
         let mut mixed = Scene::with_object(
             Object::new(torus(40, 20).unwrap())
@@ -700,13 +690,67 @@ pub(crate) mod tests {
                 Shading::Phong,
                 Shading::Exact,
             ] {
-                let portable = frame(&scene, mode, Isa::Portable);
-                for cap in [Isa::Avx2, Isa::Avx512] {
-                    let fast = frame(&scene, mode, cap);
+                let portable = frame(&scene, mode, Isa::Portable, 1);
+                // Two threads too: the build is chosen on the calling
+                // thread and holds on the helpers.
+                for (cap, threads) in [
+                    (Isa::Portable, 2),
+                    (Isa::Avx2, 1),
+                    (Isa::Avx2, 2),
+                    (Isa::Avx512, 1),
+                    (Isa::Avx512, 2),
+                ] {
+                    let fast = frame(&scene, mode, cap, threads);
                     let differ = fast.iter().zip(&portable).filter(|(a, b)| a != b).count();
-                    assert_eq!(differ, 0, "{name}, {mode}, {cap:?}: {differ} bytes differ");
+                    assert_eq!(
+                        differ, 0,
+                        "{name}, {mode}, {cap:?}, {threads} threads: {differ} bytes differ"
+                    );
                 }
             }
+        }
+    }
+
+    /// The hidden-object pass's keys are filled only when a frame left
+    /// them dirty (forward shading does not clear them): one renderer
+    /// alternating deferred and forward shading, and two sizes, gives the
+    /// images of fresh renderers.
+    #[test]
+    fn a_reused_renderer_starts_every_pass_from_clear_keys() {
+        let mesh = std::sync::Arc::new(uv_sphere(24, 12).unwrap());
+        let mut scene = Scene::default();
+        for k in 0..4 {
+            scene.objects.push(
+                Object::new(mesh.clone()).with_model(DAffine3::from_translation(DVec3::new(
+                    0.2 * k as f64,
+                    0.0,
+                    -k as f64,
+                ))),
+            );
+        }
+        let forward = crate::Skips {
+            deferred_shading: false,
+            ..crate::Skips::ALL
+        };
+        let mut reused = Renderer::new();
+        for (size, skips) in [
+            ((160, 120), crate::Skips::ALL),
+            ((160, 120), forward),
+            ((160, 120), crate::Skips::ALL),
+            ((97, 131), crate::Skips::ALL),
+            ((97, 131), forward),
+            ((160, 120), forward),
+            ((160, 120), crate::Skips::ALL),
+        ] {
+            let opts = RenderOptions {
+                skips,
+                threads: 2,
+                ..RenderOptions::new(size.0, size.1, Shading::Phong)
+            };
+            let fresh = Renderer::new().render(&scene, &opts).unwrap();
+            let again = reused.render(&scene, &opts).unwrap();
+            assert!(reused.stats().objects_hidden > 0, "{:?}", reused.stats());
+            assert!(fresh.as_rgba() == again.as_rgba(), "{size:?}, {skips:?}");
         }
     }
 }

@@ -2,12 +2,28 @@
 //! parallel slices) and triangle setup (cull, snap, edge planes, depth
 //! plane, binning into bands) in fixed chunks of input triangles.
 
-use super::*;
+use glam::{I64Vec2, Vec3};
+
+use super::depth::DepthKey;
+use super::{FrameBuffers, NONE};
+use crate::raster::clip::{Clipper, Vert, MAX_VARYINGS};
+use crate::raster::setup::{EdgePlanes, Setup, Winding};
+use crate::raster::to_fixed;
+use crate::render::bands::{parallel, BAND_ROWS};
+use crate::render::modes::{Mode, ObjectUniforms, Varyings};
+use crate::render::occlusion::Z_SLACK;
+use crate::render::pool::Workers;
+use crate::render::Cull;
+use crate::scene::Scene;
+use crate::shade::lanes::{F8, LANES, V3};
+use crate::shade::Lighting;
+use crate::simd::{builds, Build};
 
 /// Per-vertex window data, computed once per vertex.
 #[derive(Clone, Copy, Default)]
 pub(super) struct Screen {
     pub(super) fixed: I64Vec2,
+    /// The depth of [`DepthKey`].
     pub(super) z: f32,
     pub(super) inv_w: f32,
     /// Set when the vertex is outside a clipped plane (then `fixed` is unused).
@@ -27,16 +43,18 @@ pub(super) struct Tri {
     /// Index of its [`AttrPlanes`] in the chunk, or [`NONE`] for a small
     /// triangle, whose planes are computed where it is shaded.
     pub(super) attr: u32,
-    /// Depth plane: z = z0 + zx·(x − x0) + zy·(y − y0), pixel units.
+    /// Depth plane ([`DepthKey`]'s depth): z = z0 + zx·(x − x0) +
+    /// zy·(y − y0), pixel units.
     pub(super) z0: f32,
     pub(super) zx: f32,
     pub(super) zy: f32,
     pub(super) x0: f32,
     pub(super) y0: f32,
-    /// The smallest vertex depth, at least 0. No pixel depth of the
-    /// triangle is below `zmin − Z_SLACK`: the plane's rounding is bounded
-    /// by that, or else (`steep`) pixel depths are clamped to `zmin`.
-    pub(super) zmin: f32,
+    /// No pixel depth of the triangle is nearer (larger) than this: the
+    /// largest vertex depth times `1 + 2·Z_SLACK`, above its pixels' by
+    /// more than the plane's rounding, or else (`steep`) because pixel
+    /// depths are clamped to it.
+    pub(super) near: f32,
     pub(super) steep: bool,
     pub(super) object: u32,
     /// Index into the face normals (flat mode only).
@@ -136,15 +154,21 @@ impl Chunk {
         let zy = (d2.2 * d1.0 - d1.2 * d2.0) / det;
         let id = base + self.tris.len() as u32;
         let (zx, zy) = (zx as f32, zy as f32);
-        let zmin = s[0].z.min(s[1].z).min(s[2].z).max(0.0);
+        // Vertex depths are finite and positive: plain comparisons.
+        let max = |a: f32, b: f32| if a > b { a } else { b };
+        let zmax = max(max(s[0].z, s[1].z), s[2].z);
         // Bound on the rounding of the depth plane at a pixel of the box
         // (coefficients and evaluation, a few ulps of its largest terms).
         let [bx0, by0, bx1, by1] = setup.bbox;
         let spread = (p[0].2 as f32).abs()
             + zx.abs() * (bx1 - bx0 + 2) as f32
             + zy.abs() * (by1 - by0 + 2) as f32;
-        // NaN (a degenerate plane) counts as steep.
-        let steep = (4e-7 * spread).partial_cmp(&Z_SLACK) != Some(std::cmp::Ordering::Less);
+        // Relative to the depth, like its resolution. NaN (a degenerate
+        // plane) fails it: steep.
+        let bounded = 4e-7 * spread < Z_SLACK * zmax;
+        // Where steep, pixel depths are clamped to it. (The product's own
+        // rounding is far below the second Z_SLACK.)
+        let near = zmax * (1.0 + 2.0 * Z_SLACK);
         let mut tri = Tri {
             bbox: setup.bbox,
             planes: setup.planes(),
@@ -156,8 +180,8 @@ impl Chunk {
             zy,
             x0: p[0].0 as f32,
             y0: p[0].1 as f32,
-            zmin,
-            steep,
+            near,
+            steep: !bounded,
             object,
             face,
         };
@@ -271,18 +295,20 @@ pub(super) struct Placement {
     pub(super) size: (u32, u32),
 }
 
-pub(super) fn window(c: glam::Vec4, w: f32, h: f32) -> (glam::Vec2, f32, f32) {
+/// The window position, depth and 1/w of a clip-space vertex in a `w`×`h`
+/// viewport, for a camera whose near plane is at `near`.
+pub(super) fn window(c: glam::Vec4, w: f32, h: f32, near: f32) -> (glam::Vec2, f32, f32) {
     let inv_w = 1.0 / c.w;
-    let ndc = c.truncate() * inv_w;
+    let (x, y) = (c.x * inv_w, c.y * inv_w);
     (
-        glam::Vec2::new((ndc.x + 1.0) * 0.5 * w, (1.0 - ndc.y) * 0.5 * h),
-        ndc.z * 0.5 + 0.5,
+        glam::Vec2::new((x + 1.0) * 0.5 * w, (1.0 - y) * 0.5 * h),
+        DepthKey::vertex_depth(near, inv_w),
         inv_w,
     )
 }
 
 /// Window data of a clip-space vertex, or `needs_clip`.
-pub(super) fn screen_of(c: glam::Vec4, inside: bool, w: f32, h: f32) -> Screen {
+pub(super) fn screen_of(c: glam::Vec4, inside: bool, w: f32, h: f32, near: f32) -> Screen {
     let clipped = Screen {
         needs_clip: true,
         ..Screen::default()
@@ -290,7 +316,7 @@ pub(super) fn screen_of(c: glam::Vec4, inside: bool, w: f32, h: f32) -> Screen {
     if !inside {
         return clipped;
     }
-    let (p, z, inv_w) = window(c, w, h);
+    let (p, z, inv_w) = window(c, w, h, near);
     match to_fixed(p) {
         Some(fixed) => Screen {
             fixed,
@@ -325,6 +351,10 @@ pub(super) struct Stage<'a> {
     pub(super) workers: &'a Workers,
     pub(super) threads: usize,
     pub(super) size: (u32, u32),
+    /// The camera's near plane distance (for [`DepthKey`]).
+    pub(super) near: f32,
+    /// The build of the stages' loops.
+    pub(super) build: Build,
 }
 
 impl Stage<'_> {
@@ -375,8 +405,9 @@ impl Stage<'_> {
                 clipper,
                 first,
                 size: (wf, hf),
+                near: self.near,
             };
-            vertices::<M>(&job, v, s);
+            vertices::<M>(self.build, &job, v, s);
         });
 
         // Triangle stage, in fixed chunks: reject, set up, bin.
@@ -414,7 +445,7 @@ impl Stage<'_> {
                     screen,
                     mirrored: u.mirrored,
                 };
-                triangles::<M>(&job, chunk);
+                triangles::<M>(self.build, &job, chunk);
             },
         );
     }
@@ -430,11 +461,13 @@ pub(super) struct VertexJob<'a> {
     first: usize,
     /// Viewport size.
     size: (f32, f32),
+    /// The camera's near plane distance.
+    near: f32,
 }
 
 builds! {
     /// The vertex stage of one slice: clip position, varyings, window data.
-    fn vertices [M: Mode] [M]
+    fn vertices [M: Mode] [M] (_simd)
     (job: &VertexJob, v: &mut [Vert], s: &mut [Screen]) {
         vertices_body::<M>(job, v, s)
     }
@@ -465,6 +498,7 @@ fn vertices_body<M: Mode>(job: &VertexJob, v: &mut [Vert], s: &mut [Screen]) {
                 job.clipper.inside(vert.clip),
                 job.size.0,
                 job.size.1,
+                job.near,
             );
         }
         // A full batch is eight vertices only where the mode shades them.
@@ -514,7 +548,7 @@ pub(super) struct SetupJob<'a> {
 builds! {
     /// The triangle stage of one chunk: reject, set up, bin (and list the
     /// triangles that need clipping).
-    fn triangles [M: Mode] [M]
+    fn triangles [M: Mode] [M] (_simd)
     (job: &SetupJob, chunk: &mut Chunk) {
         triangles_body::<M>(job, chunk)
     }
@@ -567,7 +601,7 @@ mod tests {
                     }
                 })
                 .collect();
-            let screen = [0, 1, 2].map(|i| screen_of(verts[i].clip, true, w as f32, h as f32));
+            let screen = [0, 1, 2].map(|i| screen_of(verts[i].clip, true, w as f32, h as f32, 0.3));
             let at = Placement {
                 base: 0,
                 object: 0,
