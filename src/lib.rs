@@ -37,6 +37,8 @@ pub mod render;
 pub mod report;
 pub mod scene;
 pub mod shade;
+#[doc(hidden)]
+pub mod simd;
 #[cfg(test)]
 mod test_rng;
 
