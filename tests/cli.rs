@@ -139,10 +139,10 @@ fn compare_with_no_arguments_writes_the_default_sheet() {
     let o = bin().current_dir(&d).output().unwrap();
     assert!(o.status.success(), "{}", stderr(&o));
     let sheet = png(&d.join("compare.png"));
-    // Five columns (flat, gouraud, phong, exact, reference) of the 512 px
-    // renders shown at 256 px, 24 px margins and gaps, a 150 px legend:
-    // 2·24 + 5·256 + 4·24 + 24 + 150.
-    assert_eq!(sheet.width(), 1598);
+    // Six columns (flat, gouraud, phong, exact, exact-hit, reference) of
+    // the 512 px renders shown at 256 px, 24 px margins and gaps, a 150 px
+    // legend: 2·24 + 6·256 + 5·24 + 24 + 150.
+    assert_eq!(sheet.width(), 1878);
     assert!(sheet.height() > 800);
 }
 
@@ -177,7 +177,7 @@ fn sheet_panels_are_where_the_layout_says_and_not_empty() {
     );
     let ((w, h), panels) = report::sheet::panel_rects(&s).unwrap();
     assert_eq!((img.width(), img.height()), (w, h));
-    assert_eq!(panels.len(), 5);
+    assert_eq!(panels.len(), 6);
     let varied = |r: (u32, u32, u32, u32)| {
         let first = img.get_pixel(r.0, r.1).0;
         (r.1..r.1 + r.3).any(|y| (r.0..r.0 + r.2).any(|x| img.get_pixel(x, y).0 != first))
@@ -303,7 +303,7 @@ fn every_bad_input_class_is_exit_2_one_line_and_no_file() {
     }
     assert_bad(
         &["render", "--shading", "toon"],
-        "flat, gouraud, phong, exact, reference",
+        "flat, gouraud, phong, exact, exact-hit, reference",
     );
     assert_bad(&["compare", "--modes", "phong,toon"], "toon");
     assert_bad(

@@ -26,6 +26,9 @@ use glam::{DVec3, Vec3};
 use super::mesh::{weld_key, Mesh, MAX_TRIANGLES};
 use crate::error::{Error, Result};
 
+/// A welded vertex: its position's and its normal's bit patterns.
+type VertexKey = ([u32; 3], [u32; 3]);
+
 /// The shape factor of the paper: 3/4 gives round silhouettes without
 /// overshooting on typical meshes.
 pub const SHAPE_FACTOR: f64 = 0.75;
@@ -84,7 +87,7 @@ pub fn phong_tessellate(mesh: &Mesh, levels: u32) -> Result<Mesh> {
     let mut normals: Vec<Vec3> = nor.to_vec();
     // Interior points of an edge, keyed by its ends (welded by position
     // and normal, so seams share them too), from the lower end.
-    let mut edges: HashMap<([u32; 3], [u32; 3], [u32; 3], [u32; 3]), Vec<u32>> = HashMap::new();
+    let mut edges: HashMap<(VertexKey, VertexKey), Vec<u32>> = HashMap::new();
     let key = |i: u32| (weld_key(pos[i as usize]), weld_key(nor[i as usize]));
     let mut triangles = Vec::with_capacity(out_tris as usize);
     for t in tris {
@@ -103,11 +106,7 @@ pub fn phong_tessellate(mesh: &Mesh, levels: u32) -> Result<Mesh> {
             let flip = kj < ki;
             let (lo, hi) = if flip { (j, i) } else { (i, j) };
             let ids = edges
-                .entry(if flip {
-                    (kj.0, kj.1, ki.0, ki.1)
-                } else {
-                    (ki.0, ki.1, kj.0, kj.1)
-                })
+                .entry(if flip { (kj, ki) } else { (ki, kj) })
                 .or_insert_with(|| {
                     (1..k)
                         .map(|s| {

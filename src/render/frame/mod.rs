@@ -689,6 +689,7 @@ mod tests {
                 Shading::Gouraud,
                 Shading::Phong,
                 Shading::Exact,
+                Shading::ExactHit,
             ] {
                 let portable = frame(&scene, mode, Isa::Portable, 1);
                 // Two threads too: the build is chosen on the calling
