@@ -31,6 +31,7 @@ fn default_sweep() -> Vec<SweepRow> {
         .map(|s| SweepMesh {
             label: s.to_string(),
             vertex_normals: "exact".into(),
+            tessellate: 0,
             scene: sphere_scene(s),
         })
         .collect();
@@ -187,6 +188,7 @@ fn obj_series_are_measured_against_phong_on_the_finest_mesh() {
         meshes.push(SweepMesh {
             label: path.display().to_string(),
             vertex_normals: "from file".into(),
+            tessellate: 0,
             scene: Scene::with_object(Object::new(mesh)),
         });
     }

@@ -286,3 +286,58 @@ fn bad_sweeps_and_orbits_are_exit_2_and_write_nothing() {
         assert_bad(&args, &out, needle);
     }
 }
+
+#[test]
+fn tessellation_is_its_own_series() {
+    let d = temp_dir("tess");
+    let o = run(
+        &[
+            "sweep",
+            "--meshes",
+            "sphere:4x2,sphere:8x4",
+            "--tessellate",
+            "2",
+            "--modes",
+            "phong",
+            "--width",
+            "96",
+            "--height",
+            "96",
+            "--frames",
+            "1",
+            "--warmup",
+            "0",
+            "--quiet",
+            "--out",
+            "s",
+        ],
+        &d,
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let (h, rows) = csv(&d.join("s/sweep.csv"));
+    let (mesh, tris, tess, cov) = (
+        col(&h, "mesh"),
+        col(&h, "triangles"),
+        col(&h, "tessellate"),
+        col(&h, "coverage_px"),
+    );
+    assert_eq!(rows.len(), 4, "two meshes, plain and tessellated");
+    for spec in ["sphere:4x2", "sphere:8x4"] {
+        let find = |levels: &str| {
+            rows.iter()
+                .find(|r| r[mesh] == spec && r[tess] == levels)
+                .unwrap_or_else(|| panic!("{spec} tessellate {levels}"))
+        };
+        let (plain, curved) = (find("0"), find("2"));
+        let n = |r: &Vec<String>, c: usize| r[c].parse::<u64>().unwrap();
+        assert_eq!(n(curved, tris), 16 * n(plain, tris));
+        assert!(
+            n(curved, cov) < n(plain, cov),
+            "{spec}: silhouette error {} -> {}",
+            n(plain, cov),
+            n(curved, cov)
+        );
+    }
+    let said = String::from_utf8_lossy(&o.stdout);
+    assert!(said.contains("4 meshes x 1 modes"), "{said}");
+}

@@ -63,6 +63,21 @@ fn parse_vertex_normals(s: &str) -> Result<VertexNormals, String> {
         .ok_or_else(|| format!("`{s}` is not one of exact, uniform, area, angle"))
 }
 
+fn parse_crease(s: &str) -> Result<f64, String> {
+    let x = parse_finite(s)?;
+    shadelab::geometry::check_crease(x)
+        .map_err(|_| format!("`{s}`: {}", shadelab::scene::file::CREASE_RANGE))
+}
+
+fn parse_tessellate(s: &str) -> Result<u32, String> {
+    let bad = || format!("`{s}`: {}", shadelab::scene::file::TESSELLATE_RANGE);
+    let n: u32 = s.trim().parse().map_err(|_| bad())?;
+    if n > shadelab::geometry::MAX_TESSELLATE {
+        return Err(bad());
+    }
+    Ok(n)
+}
+
 fn parse_specular(s: &str) -> Result<SpecularModel, String> {
     SpecularModel::parse(s).ok_or_else(|| format!("`{s}` is not one of phong, blinn"))
 }
@@ -141,6 +156,12 @@ pub struct SceneArgs {
     /// Vertex normals: exact (the mesh's own), or estimated with uniform, area or angle weights [default: exact]
     #[arg(long, value_name = "MODE", value_parser = parse_vertex_normals)]
     pub vertex_normals: Option<VertexNormals>,
+    /// Crease angle in degrees (0 to 180): estimate vertex normals and split them along edges sharper than this [default: no splitting]
+    #[arg(long, value_name = "DEG", value_parser = parse_crease, allow_hyphen_values = true)]
+    pub crease: Option<f64>,
+    /// Phong tessellation levels (0 to 6): each level splits every triangle into 4 on its curved patch, for round silhouettes [default: 0]
+    #[arg(long, value_name = "N", value_parser = parse_tessellate, allow_hyphen_values = true)]
+    pub tessellate: Option<u32>,
 }
 
 impl SceneArgs {
@@ -183,6 +204,8 @@ impl SceneArgs {
             if let Some(v) = self.vertex_normals {
                 o.vertex_normals = Some(v.name().into());
             }
+            o.crease = self.crease.or(o.crease);
+            o.tessellate = self.tessellate.or(o.tessellate);
             let m = &mut o.material;
             m.albedo = self.albedo.map(a3).or(m.albedo);
             m.ambient = self.ambient.or(m.ambient);

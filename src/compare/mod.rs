@@ -3,6 +3,7 @@
 //! figures (see [`metrics`]). Turning the results into pictures is
 //! [`crate::report`]'s job.
 
+pub mod crease;
 pub mod measure;
 pub mod metrics;
 pub mod orbit;

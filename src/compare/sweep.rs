@@ -27,6 +27,9 @@ pub struct SweepMesh {
     pub label: String,
     /// The vertex normals: `exact`, `from file`, or an estimate's weighting.
     pub vertex_normals: String,
+    /// Phong tessellation levels applied to the mesh (0: none). Rows of
+    /// different levels form their own curves on the plot.
+    pub tessellate: u32,
     /// The scene.
     pub scene: Scene,
 }
@@ -53,6 +56,8 @@ pub struct SweepRow {
     pub shading: Shading,
     /// The vertex normals (see [`SweepMesh::vertex_normals`]).
     pub vertex_normals: String,
+    /// Phong tessellation levels (see [`SweepMesh::tessellate`]).
+    pub tessellate: u32,
     /// Frame times.
     pub timing: Timing,
     /// Figures against the reference.
@@ -61,6 +66,16 @@ pub struct SweepRow {
     pub reference: String,
     /// The mode's image, kept only when asked for (`--save-images`).
     pub image: Option<Image>,
+}
+
+impl SweepRow {
+    /// The mesh as labels show it: its spec, and its tessellation if any.
+    pub fn mesh_label(&self) -> String {
+        match self.tessellate {
+            0 => self.mesh.clone(),
+            l => format!("{} tessellated {l}", self.mesh),
+        }
+    }
 }
 
 /// A finished sweep.
@@ -195,6 +210,7 @@ pub fn sweep(
                 triangles: m.triangles(),
                 shading,
                 vertex_normals: m.vertex_normals.clone(),
+                tessellate: m.tessellate,
                 timing: measured.timing,
                 figures: measured.figures,
                 reference: reference.label.clone(),
@@ -274,7 +290,7 @@ impl Sweep {
     /// `mesh, triangles, shading, vertex_normals, frame_ms, frame_ms_min,
     /// rmse, max_error, psnr, interior_rmse, coverage_px, highlight_px,
     /// highlight_peak, reference, threads, frames, warmup, width, height,
-    /// highlight_px_per_object, highlight_peak_per_object`. Empty
+    /// highlight_px_per_object, highlight_peak_per_object, tessellate`. Empty
     /// `highlight_px`: the highlight is lost (or there is none); for
     /// several objects it is the worst object's, and the per-object
     /// columns list each, separated by `;`.
@@ -282,7 +298,7 @@ impl Sweep {
         let mut out = String::from(
             "mesh,triangles,shading,vertex_normals,frame_ms,frame_ms_min,rmse,max_error,psnr,\
              interior_rmse,coverage_px,highlight_px,highlight_peak,reference,threads,frames,warmup,\
-             width,height,highlight_px_per_object,highlight_peak_per_object\n",
+             width,height,highlight_px_per_object,highlight_peak_per_object,tessellate\n",
         );
         let o = &self.options;
         for r in &self.rows {
@@ -323,6 +339,7 @@ impl Sweep {
                 o.height.to_string(),
                 per(&|h| h.px),
                 per(&|h| h.peak),
+                r.tessellate.to_string(),
             ];
             out.push_str(&fields.join(","));
             out.push('\n');
@@ -338,25 +355,26 @@ impl Sweep {
     /// with an RMSE of 0 (the reference itself, for OBJ series) cannot be
     /// drawn on a log axis and are left out, with a note.
     pub fn plot(&self, title: String) -> Plot {
-        let mut modes: Vec<Shading> = Vec::new();
+        // One curve per mode and tessellation level.
+        let mut curves: Vec<(Shading, u32)> = Vec::new();
         for r in &self.rows {
-            if !modes.contains(&r.shading) {
-                modes.push(r.shading);
+            if !curves.contains(&(r.shading, r.tessellate)) {
+                curves.push((r.shading, r.tessellate));
             }
         }
         let chart =
             |caption: &str, y_label: &str, pick: &dyn Fn(&SweepRow) -> f64, floor: Option<f64>| {
-                let series = modes
+                let series = curves
                     .iter()
-                    .map(|&m| {
+                    .map(|&(m, levels)| {
                         let name = m.name();
                         Series {
-                            name: name.into(),
-                            colour: mode_colour(name),
+                            name: curve_name(m, levels),
+                            colour: curve_colour(name, levels),
                             points: self
                                 .rows
                                 .iter()
-                                .filter(|r| r.shading == m)
+                                .filter(|r| r.shading == m && r.tessellate == levels)
                                 .map(|r| Point {
                                     x: r.timing.median_ms,
                                     y: pick(r),
@@ -422,7 +440,7 @@ impl Sweep {
             .rows
             .iter()
             .filter(|r| r.figures.rmse == 0.0)
-            .map(|r| format!("{} {}", r.mesh, r.shading))
+            .map(|r| format!("{} {}", r.mesh_label(), r.shading))
             .collect();
         if !zero.is_empty() {
             notes.push(format!(
@@ -465,6 +483,25 @@ impl Sweep {
             arrange: Arrange::Row,
             notes,
         }
+    }
+}
+
+/// A curve's legend name: the mode, and its tessellation if any.
+fn curve_name(m: Shading, levels: u32) -> String {
+    match levels {
+        0 => m.name().into(),
+        l => format!("{} + tessellate {l}", m.name()),
+    }
+}
+
+/// A curve's colour: the mode's, darkened for a tessellated series so the
+/// two curves of one mode read as a pair.
+fn curve_colour(mode: &str, levels: u32) -> [u8; 3] {
+    let c = mode_colour(mode);
+    if levels == 0 {
+        c
+    } else {
+        c.map(|v| (v as u32 * 11 / 20) as u8)
     }
 }
 

@@ -21,4 +21,6 @@ pub use normals::{face_normal, VertexNormals};
 pub use obj::{load_obj, parse_obj, MAX_OBJ_BYTES};
 pub use spec::{MeshSpec, MAX_BUILTIN_TRIANGLES};
 pub use surface::Surface;
-pub use tessellate::{phong_tessellate, MAX_LEVELS as MAX_TESSELLATE, SHAPE_FACTOR};
+pub use tessellate::{
+    phong_tessellate, phong_tessellate_with, MAX_LEVELS as MAX_TESSELLATE, SHAPE_FACTOR,
+};

@@ -11,7 +11,7 @@
 //! ```
 //!
 //! the barycentric blend of `q`'s projections onto the three vertex tangent
-//! planes, with the paper's shape factor `α = 3/4`; its normal is the
+//! planes, with the shape factor `α` ([`SHAPE_FACTOR`]); its normal is the
 //! interpolated vertex normal, renormalized. On an edge the third weight
 //! is 0, so an edge's points depend on its two ends alone: neighbouring
 //! triangles agree, and the tessellated mesh has no cracks. Vertices are
@@ -29,16 +29,23 @@ use crate::error::{Error, Result};
 /// A welded vertex: its position's and its normal's bit patterns.
 type VertexKey = ([u32; 3], [u32; 3]);
 
-/// The shape factor of the paper: 3/4 gives round silhouettes without
-/// overshooting on typical meshes.
-pub const SHAPE_FACTOR: f64 = 0.75;
+/// The shape factor `α`. The paper suggests 3/4 for looks; this tool
+/// measures against the true surface, and on a circle the patch's
+/// midpoint lies at radius `cos(θ/2)·(1 + α·sin²(θ/2))` for a chord of
+/// angle `θ`: `α = 1/2` is right to second order for fine meshes, while
+/// 3/4 bulges out on coarse ones (2.8 % beyond the unit sphere on
+/// `sphere:8x4`, where 3 levels then miss more of the analytic disc than
+/// 1 level does). 0.6 keeps `sphere:8x4` within ±0.5 % of the radius and
+/// cuts its silhouette error 21-fold at 3 levels (0.5: 4.7-fold, with
+/// 2.7 % inside; 0.75: 3-fold).
+pub const SHAPE_FACTOR: f64 = 0.6;
 
 /// The most levels `--tessellate` accepts: level `L` splits each triangle
 /// into `4^L`.
 pub const MAX_LEVELS: u32 = 6;
 
 /// A point of a triangle's Phong patch at barycentric `b` (summing to 1).
-fn patch(p: [DVec3; 3], n: [DVec3; 3], b: [f64; 3]) -> (DVec3, DVec3) {
+fn patch(p: [DVec3; 3], n: [DVec3; 3], b: [f64; 3], shape: f64) -> (DVec3, DVec3) {
     let q = p[0] * b[0] + p[1] * b[1] + p[2] * b[2];
     let mut proj = DVec3::ZERO;
     for i in 0..3 {
@@ -46,7 +53,7 @@ fn patch(p: [DVec3; 3], n: [DVec3; 3], b: [f64; 3]) -> (DVec3, DVec3) {
             proj += b[i] * (q - (q - p[i]).dot(n[i]) * n[i]);
         }
     }
-    let pos = (1.0 - SHAPE_FACTOR) * q + SHAPE_FACTOR * proj;
+    let pos = (1.0 - shape) * q + shape * proj;
     let nrm = (n[0] * b[0] + n[1] * b[1] + n[2] * b[2])
         .try_normalize()
         .unwrap_or(n[0]);
@@ -61,6 +68,12 @@ fn patch(p: [DVec3; 3], n: [DVec3; 3], b: [f64; 3]) -> (DVec3, DVec3) {
 /// Errors: more than [`MAX_LEVELS`] levels, or a result over the triangle
 /// limit.
 pub fn phong_tessellate(mesh: &Mesh, levels: u32) -> Result<Mesh> {
+    phong_tessellate_with(mesh, levels, SHAPE_FACTOR)
+}
+
+/// [`phong_tessellate`] with another shape factor `α` (0: flat, 1: the
+/// full blend of the tangent-plane projections).
+pub fn phong_tessellate_with(mesh: &Mesh, levels: u32, shape: f64) -> Result<Mesh> {
     if levels > MAX_LEVELS {
         return Err(Error::value(
             "tessellate",
@@ -112,7 +125,7 @@ pub fn phong_tessellate(mesh: &Mesh, levels: u32) -> Result<Mesh> {
                         .map(|s| {
                             let f = s as f64 / k as f64;
                             let (pl, nl) = ([p[lo], p[hi], p[lo]], [n[lo], n[hi], n[lo]]);
-                            let (q, m) = patch(pl, nl, [1.0 - f, f, 0.0]);
+                            let (q, m) = patch(pl, nl, [1.0 - f, f, 0.0], shape);
                             positions.push(q.as_vec3());
                             normals.push(m.as_vec3());
                             (positions.len() - 1) as u32
@@ -134,7 +147,7 @@ pub fn phong_tessellate(mesh: &Mesh, levels: u32) -> Result<Mesh> {
         for a in 1..k {
             for b in 1..k - a {
                 let (fa, fb) = (a as f64 / k as f64, b as f64 / k as f64);
-                let (q, m) = patch(p, n, [1.0 - fa - fb, fa, fb]);
+                let (q, m) = patch(p, n, [1.0 - fa - fb, fa, fb], shape);
                 positions.push(q.as_vec3());
                 normals.push(m.as_vec3());
                 grid[at(a, b)] = (positions.len() - 1) as u32;

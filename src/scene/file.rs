@@ -30,6 +30,8 @@
 //! rotate = [0, 30, 0]      # degrees about x, then y, then z
 //! scale = [1, 1, 1]
 //! vertex_normals = "exact" # or uniform, area, angle
+//! crease = 30              # optional: split estimated normals at edges over 30°
+//! tessellate = 2           # optional: Phong tessellation levels, 0 to 6
 //! [object.material]
 //! albedo = [0.8, 0.2, 0.2]
 //! ambient = 0.05
@@ -63,7 +65,22 @@ use serde::{Deserialize, Serialize};
 
 use super::{Camera, Light, Material, Object, Scene, SpecularModel};
 use crate::error::{clip, Error, Result};
-use crate::geometry::{MeshSpec, VertexNormals, MAX_TRIANGLES, MAX_VERTICES};
+use crate::geometry::{
+    check_crease, phong_tessellate, with_crease, MeshSpec, VertexNormals, MAX_TESSELLATE,
+    MAX_TRIANGLES, MAX_VERTICES,
+};
+
+/// A built mesh as scene objects share it: spec, vertex normals, crease
+/// angle (bits) and tessellation levels.
+type MeshKey = (String, VertexNormals, Option<u64>, u32);
+
+/// The message for a crease angle out of range (flags and files).
+pub const CREASE_RANGE: &str = "the crease angle must be a number of degrees from 0 to 180";
+
+/// The message for too many tessellation levels (flags and files).
+pub const TESSELLATE_RANGE: &str =
+    "must be 0 to 6 levels (each level multiplies the triangles by 4)";
+const _: () = assert!(MAX_TESSELLATE == 6, "TESSELLATE_RANGE names the limit");
 use crate::render::Cull;
 
 /// A parsed scene file (or a scene described by flags). Every field is
@@ -145,6 +162,15 @@ pub struct ObjectDesc {
     pub scale: Option<[f64; 3]>,
     /// "exact", "uniform", "area" or "angle" (default `"exact"`).
     pub vertex_normals: Option<String>,
+    /// Crease angle in degrees, 0 to 180 (default: none): vertex normals
+    /// are estimated from the faces (with the `vertex_normals` weighting;
+    /// `exact` counts as uniform) and split along edges sharper than this
+    /// (see [`crate::geometry::with_crease`]).
+    pub crease: Option<f64>,
+    /// Phong tessellation levels, 0 to [`crate::geometry::MAX_TESSELLATE`]
+    /// (default 0): every triangle becomes `4^levels` on its curved patch
+    /// (see [`crate::geometry::phong_tessellate`]), after the normals.
+    pub tessellate: Option<u32>,
     /// The material.
     #[serde(default)]
     pub material: MaterialDesc,
@@ -361,8 +387,7 @@ impl SceneFile {
         } else {
             &self.objects
         };
-        let mut meshes: HashMap<(String, VertexNormals), Arc<crate::geometry::Mesh>> =
-            HashMap::new();
+        let mut meshes: HashMap<MeshKey, Arc<crate::geometry::Mesh>> = HashMap::new();
         let mut objects = Vec::with_capacity(descs.len());
         // Triangles and vertices over all objects so far.
         let mut totals = (0u64, 0u64);
@@ -393,8 +418,11 @@ impl SceneFile {
         let mut planned = (0u64, 0u64);
         for o in descs {
             let spec = MeshSpec::parse(o.mesh.as_deref().unwrap_or(DEFAULT_MESH));
-            if let Some(counts) = spec.ok().and_then(|s| s.counts()) {
-                add(&mut planned, counts)?;
+            if let Some((t, v)) = spec.ok().and_then(|s| s.counts()) {
+                // Tessellation multiplies the triangles by 4 per level; its
+                // vertices are checked once it is built.
+                let levels = o.tessellate.unwrap_or(0).min(MAX_TESSELLATE);
+                add(&mut planned, (t << (2 * levels), v))?;
             }
         }
         for o in descs {
@@ -414,11 +442,30 @@ impl SceneFile {
                     )
                 })?,
             };
-            let key = (spec.to_string(), normals);
+            let crease = o
+                .crease
+                .map(|d| check_crease(d).map_err(|_| bad("object.crease", CREASE_RANGE)))
+                .transpose()?;
+            let levels = match o.tessellate {
+                Some(l) if l > MAX_TESSELLATE => {
+                    return Err(bad("object.tessellate", TESSELLATE_RANGE))
+                }
+                l => l.unwrap_or(0),
+            };
+            let key = (spec.to_string(), normals, crease.map(f64::to_bits), levels);
             let mesh = match meshes.get(&key) {
                 Some(m) => m.clone(),
                 None => {
-                    let m = Arc::new(spec.load()?.with_vertex_normals(normals));
+                    let loaded = spec.load()?;
+                    let smooth = match crease {
+                        Some(deg) => with_crease(&loaded, normals, deg)?,
+                        None => loaded.with_vertex_normals(normals),
+                    };
+                    let m = Arc::new(if levels > 0 {
+                        phong_tessellate(&smooth, levels)?
+                    } else {
+                        smooth
+                    });
                     meshes.insert(key, m.clone());
                     m
                 }

@@ -3,6 +3,7 @@
 
 mod bench;
 mod compare;
+mod crease;
 mod mesh;
 mod orbit;
 mod render;
@@ -31,6 +32,9 @@ pub enum Command {
     /// Render every shading mode side by side with error maps against the reference (the default scene with no arguments).
     #[command(after_help = compare::AFTER_HELP)]
     Compare(compare::CompareArgs),
+    /// Phong with vertex normals averaged against split at a crease angle, beside flat, on one sheet.
+    #[command(after_help = crease::AFTER_HELP)]
+    Crease(crease::CreaseArgs),
     /// Render the scene with one shading mode to a PNG.
     #[command(after_help = render::AFTER_HELP)]
     Render(render::RenderArgs),
@@ -52,6 +56,7 @@ pub enum Command {
 pub fn run(cli: Cli) -> Result<()> {
     match cli.command {
         Command::Compare(a) => compare::run(a),
+        Command::Crease(a) => crease::run(a),
         Command::Render(a) => render::run(a),
         Command::Mesh(a) => mesh::run(a),
         Command::Bench(a) => bench::run(a),

@@ -16,7 +16,7 @@ use super::{
 };
 use crate::cli::args::SceneArgs;
 
-pub(super) const AFTER_HELP: &str = "Writes DIR/sweep.csv (one row per mesh x mode), DIR/sweep.png and DIR/sweep.svg\n(RMSE against frame time, log-log, the Pareto front ringed), and prints the cheapest\nmode and mesh for target RMSEs of 4, 2, 1 and 0.5 levels. Frame times are measured as\n`bench` measures them. OBJ series are measured against phong on their finest mesh.\n\nExamples:\n  shadelab sweep\n  shadelab sweep --meshes icosphere:1,icosphere:2,icosphere:3,icosphere:4 --out ico\n  shadelab sweep --meshes torus:12x6,torus:24x12,torus:48x24,torus:96x48 --modes gouraud,phong\n  shadelab sweep --meshes sphere:8x4,sphere:32x16,sphere:128x64 --model-scale 1.5,1,0.5\n  shadelab sweep --meshes bun_zipper_res4.obj,bun_zipper_res3.obj,bun_zipper_res2.obj --eye 0,0.1,0.25 --target -0.02,0.1,0";
+pub(super) const AFTER_HELP: &str = "Writes DIR/sweep.csv (one row per mesh x mode), DIR/sweep.png and DIR/sweep.svg\n(RMSE against frame time, log-log, the Pareto front ringed), and prints the cheapest\nmode and mesh for target RMSEs of 4, 2, 1 and 0.5 levels. Frame times are measured as\n`bench` measures them. OBJ series are measured against phong on their finest mesh.\nWith --tessellate N, every mesh is measured again tessellated N levels, as its own curve.\n\nExamples:\n  shadelab sweep\n  shadelab sweep --meshes icosphere:1,icosphere:2,icosphere:3,icosphere:4 --out ico\n  shadelab sweep --meshes torus:12x6,torus:24x12,torus:48x24,torus:96x48 --modes gouraud,phong\n  shadelab sweep --meshes sphere:4x2,sphere:8x4,sphere:16x8,sphere:32x16 --tessellate 2 --modes gouraud,phong\n  shadelab sweep --meshes sphere:8x4,sphere:32x16,sphere:128x64 --model-scale 1.5,1,0.5\n  shadelab sweep --meshes bun_zipper_res4.obj,bun_zipper_res3.obj,bun_zipper_res2.obj --eye 0,0.1,0.25 --target -0.02,0.1,0";
 
 /// The default series: UV spheres from 4x2 to 512x256, doubling.
 pub const DEFAULT_MESHES: [&str; 8] = [
@@ -112,7 +112,7 @@ pub(super) fn summary(s: &Sweep) -> Vec<String> {
                 Some(r) => format!(
                     "  {name} <= {t:<3}: {} on {} ({} triangles): {:.3} ms ({name} {:.2})",
                     r.shading,
-                    r.mesh,
+                    r.mesh_label(),
                     grouped(r.triangles),
                     r.timing.median_ms,
                     pick(&r.figures)
@@ -125,7 +125,7 @@ pub(super) fn summary(s: &Sweep) -> Vec<String> {
                     Some(b) => format!(
                         "  {name} <= {t:<3}: not reached (lowest: {} on {}, {:.2})",
                         b.shading,
-                        b.mesh,
+                        b.mesh_label(),
                         pick(&b.figures)
                     ),
                     None => format!("  {name} <= {t:<3}: not reached"),
@@ -159,24 +159,37 @@ pub(super) fn run(a: SweepArgs) -> Result<()> {
     }
     // Every mesh is parsed and loaded before any work, so a bad entry
     // costs nothing.
-    let mut meshes = Vec::with_capacity(specs.len());
+    // With --tessellate N, the series is measured twice: as given, and
+    // with every mesh tessellated N levels, each its own curve.
+    let levels: Vec<u32> = match a.scene.tessellate {
+        None | Some(0) => vec![0],
+        Some(n) => vec![0, n],
+    };
+    let mut meshes = Vec::with_capacity(specs.len() * levels.len());
     let mut first = None;
-    for spec in &specs {
-        let parsed = MeshSpec::parse(spec).map_err(|e| anyhow!("--meshes: {e}"))?;
-        let mut args = a.scene.clone();
-        args.mesh = Some(spec.clone());
-        let built = args.build()?;
-        let vertex_normals = match (a.scene.vertex_normals, parsed) {
-            (Some(v), _) => v.name().to_string(),
-            (None, MeshSpec::Obj(_)) => "from file".into(),
-            (None, _) => "exact".into(),
-        };
-        meshes.push(SweepMesh {
-            label: spec.clone(),
-            vertex_normals,
-            scene: built.scene.clone(),
-        });
-        first.get_or_insert(built);
+    for &tessellate in &levels {
+        for spec in &specs {
+            let parsed = MeshSpec::parse(spec).map_err(|e| anyhow!("--meshes: {e}"))?;
+            let mut args = a.scene.clone();
+            args.mesh = Some(spec.clone());
+            args.tessellate = Some(tessellate);
+            let built = args.build()?;
+            let mut vertex_normals = match (a.scene.vertex_normals, parsed) {
+                (Some(v), _) => v.name().to_string(),
+                (None, MeshSpec::Obj(_)) => "from file".into(),
+                (None, _) => "exact".into(),
+            };
+            if let Some(c) = a.scene.crease {
+                vertex_normals.push_str(&format!(", crease {c}°"));
+            }
+            meshes.push(SweepMesh {
+                label: spec.clone(),
+                vertex_normals,
+                tessellate,
+                scene: built.scene.clone(),
+            });
+            first.get_or_insert(built);
+        }
     }
     let first = first.ok_or_else(|| anyhow!("--meshes: no mesh given"))?;
     let modes = match &a.modes {
@@ -246,7 +259,7 @@ pub(super) fn run(a: SweepArgs) -> Result<()> {
             .iter()
             .zip(meshes.iter().flat_map(|m| modes.iter().map(move |_| m)))
         {
-            let stem = format!("{}-{}", file_part(&r.mesh), r.shading);
+            let stem = format!("{}-{}", file_part(&r.mesh_label()), r.shading);
             if let Some(img) = &r.image {
                 files.push((dir.join(format!("{stem}.png")), img.to_png()?));
             }
@@ -261,7 +274,7 @@ pub(super) fn run(a: SweepArgs) -> Result<()> {
 
     say(format_args!(
         "sweep: {} meshes x {} modes at {}x{}, {} thread(s), {} frames each: {} rows in {elapsed:.1} s -> {}",
-        meshes.len(),
+        specs.len() * levels.len(),
         modes.len(),
         first.width,
         first.height,
@@ -292,7 +305,10 @@ pub(super) fn run(a: SweepArgs) -> Result<()> {
         .map(|r| {
             format!(
                 "{} {} ({:.3} ms, rmse {:.2})",
-                r.shading, r.mesh, r.timing.median_ms, r.figures.rmse
+                r.shading,
+                r.mesh_label(),
+                r.timing.median_ms,
+                r.figures.rmse
             )
         })
         .collect();
