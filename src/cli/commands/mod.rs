@@ -3,6 +3,7 @@
 
 mod bench;
 mod compare;
+mod explore;
 mod mesh;
 mod orbit;
 mod render;
@@ -46,6 +47,9 @@ pub enum Command {
     /// Move the light along an arc and track every mode's highlight against the reference's.
     #[command(after_help = orbit::AFTER_HELP)]
     Orbit(orbit::OrbitArgs),
+    /// Serve a local page that shows every mode against the reference, live, and its HTTP API.
+    #[command(after_help = explore::AFTER_HELP)]
+    Explore(explore::ExploreArgs),
 }
 
 /// Runs a parsed command line.
@@ -57,17 +61,18 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Bench(a) => bench::run(a),
         Command::Sweep(a) => sweep::run(a),
         Command::Orbit(a) => orbit::run(a),
+        Command::Explore(a) => explore::run(a),
     }
 }
 
-fn parse_shading(s: &str) -> Result<Shading, String> {
+pub(crate) fn parse_shading(s: &str) -> Result<Shading, String> {
     Shading::parse(s)
         .ok_or_else(|| format!("`{s}` is not one of flat, gouraud, phong, exact, reference"))
 }
 
 /// Render options for a built scene: its size and culling, with the
 /// command's mode and thread count.
-fn options(built: &BuiltScene, shading: Shading, threads: usize) -> RenderOptions {
+pub(crate) fn options(built: &BuiltScene, shading: Shading, threads: usize) -> RenderOptions {
     RenderOptions {
         width: built.width,
         height: built.height,
@@ -107,7 +112,7 @@ fn grouped(n: usize) -> String {
 }
 
 /// One line describing a built scene's camera, lights and first material.
-fn scene_line(built: &BuiltScene, mesh_label: &str) -> String {
+pub(crate) fn scene_line(built: &BuiltScene, mesh_label: &str) -> String {
     let scene = &built.scene;
     let m = scene
         .objects
