@@ -117,7 +117,7 @@ fn render_returns_the_pixels_of_shadelab_render() {
     let s = server();
     let d = temp_dir("render");
     for scene in SCENES {
-        for mode in ["flat", "gouraud", "phong", "exact", "reference"] {
+        for mode in Shading::ALL.map(Shading::name) {
             let out = d.join(format!("{mode}.png"));
             let o = bin()
                 .args(["render", "--shading", mode, "-o"])
@@ -315,6 +315,23 @@ fn obj_meshes_come_from_the_mesh_dir_by_name_only() {
     assert_eq!(names, ["flat", "gouraud"]);
     let info = get(s.addr(), "/api/info").json();
     assert_eq!(info["meshes"], serde_json::json!(["alias.obj", "ball.obj"]));
+    // The modes the page offers are every raster mode the library has.
+    let offered: Vec<(String, bool)> = info["modes"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|m| {
+            let name = m["name"].as_str().unwrap().to_string();
+            (name, m["needs_surface"].as_bool().unwrap())
+        })
+        .collect();
+    let raster: Vec<(String, bool)> = Shading::ALL
+        .into_iter()
+        .filter(|&m| m != Shading::Reference)
+        .map(|m| (m.name().to_string(), m.needs_surface()))
+        .collect();
+    assert_eq!(offered, raster);
+    assert!(offered.iter().any(|(m, _)| m == "exact-hit"));
 
     for bad in [
         "../outside/secret.obj",

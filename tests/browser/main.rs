@@ -1,8 +1,9 @@
 //! The explore page in a real browser: Debian's headless Chromium driven
 //! through chromedriver (WebDriver over plain HTTP, no client library, no
-//! browser download). Its own step, needing the `browser-tests` feature:
+//! browser download). Its own step (`test = false` in Cargo.toml keeps it out of a plain
+//! `cargo test`):
 //!
-//!     cargo test --features browser-tests --test browser -- --nocapture
+//!     cargo test --test browser -- --nocapture
 //!
 //! It starts `shadelab explore --port 0`, opens the page at 512x512 with
 //! the four raster modes, waits for the panels and the figures, drags the
@@ -131,6 +132,15 @@ fn explore() -> (Killed, String) {
     (Killed(child), url)
 }
 
+/// The address of an `http://HOST:PORT/` URL.
+fn url_addr(url: &str) -> SocketAddr {
+    let host = url
+        .strip_prefix("http://")
+        .and_then(|u| u.strip_suffix('/'))
+        .unwrap_or_else(|| panic!("unexpected URL {url:?}"));
+    host.parse().unwrap()
+}
+
 fn decode_base64(s: &str) -> Vec<u8> {
     let val = |c: u8| match c {
         b'A'..=b'Z' => c - b'A',
@@ -161,8 +171,9 @@ fn snapshot(d: &Driver) -> Value {
            for (const ch of c.toDataURL()) { h ^= ch.charCodeAt(0); h = Math.imul(h, 16777619) >>> 0; }
            panels[p.dataset.mode] = [c.width, c.height, h];
          }
+         const order = [...document.querySelectorAll('.panel')].map((p) => p.dataset.mode);
          const rows = [...document.querySelectorAll('#figures tbody tr')].map((tr) => tr.innerText);
-         return {panels, rows};",
+         return {panels, order, rows};",
     )
 }
 
@@ -251,28 +262,62 @@ fn the_page_shows_the_modes_and_follows_the_light() {
         Some(json!({"script": 60000, "pageLoad": 60000})),
     );
 
-    // The default view: 512x512, four raster modes and the reference.
+    // The default view, 512x512: every raster mode the server offers
+    // (exact-hit among them) and the reference.
+    let offered = http::request(url_addr(&url), "GET", "/api/info", None)
+        .unwrap()
+        .json()["modes"]
+        .clone();
+    let offered: Vec<String> = offered
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|m| m["name"].as_str().unwrap().to_string())
+        .collect();
+    assert!(offered.contains(&"exact-hit".to_string()), "{offered:?}");
     d.call("POST", "/url", Some(json!({"url": url})));
     settled(&d);
-    let before = snapshot(&d);
-    let modes: Vec<&String> = before["panels"].as_object().unwrap().keys().collect();
-    assert_eq!(modes.len(), 5, "four modes and the reference: {modes:?}");
-    assert_eq!(before["rows"].as_array().unwrap().len(), 4, "{before}");
+    let all = snapshot(&d);
+    let mut want: Vec<String> = offered.clone();
+    want.push("ref".into());
+    assert_eq!(
+        all["order"],
+        json!(want),
+        "a panel per mode, then the reference"
+    );
+    assert_eq!(
+        all["rows"].as_array().unwrap().len(),
+        offered.len(),
+        "{all}"
+    );
     let size = d.script(
         "const c = document.querySelector('.panel canvas.render'); return [c.width, c.height];",
     );
     assert_eq!(size, json!([512, 512]));
 
+    // Four modes for the latency figures: exact-hit off, by a click.
+    let box_hit = d.element("#modes input[value='exact-hit']");
+    d.call(
+        "POST",
+        &format!("/element/{box_hit}/click"),
+        Some(json!({})),
+    );
+    settled(&d);
+    let before = snapshot(&d);
+    let modes: Vec<&String> = before["panels"].as_object().unwrap().keys().collect();
+    assert_eq!(modes.len(), 5, "four modes and the reference: {modes:?}");
+    assert_eq!(before["rows"].as_array().unwrap().len(), 4, "{before}");
+
     // Drag the light across the widget: one move every 120 ms, so each
     // input is a change of its own, and the page's latency figures are
     // input-to-panels for single changes.
     let light = d.element("#light");
-    d.script("explore.latencies.length = 0; return true;");
+    d.script("explore.latencies.length = 0; explore.phases.length = 0; return true;");
     drag(&d, &light, (-35, -30), (2, 1), 40, 120);
     settled(&d);
     let slow_drag = d.script("return explore.stats();");
     // Then a fast drag (a move every 16 ms): the latest change wins.
-    d.script("explore.latencies.length = 0; return true;");
+    d.script("explore.latencies.length = 0; explore.phases.length = 0; return true;");
     let gen0 = d.script("return explore.gen;").as_u64().unwrap();
     drag(&d, &light, (30, 30), (-1, -1), 55, 16);
     settled(&d);
@@ -311,9 +356,8 @@ fn the_page_shows_the_modes_and_follows_the_light() {
     let render = d.element(".panel[data-mode='gouraud'] canvas.render");
     drag(&d, &render, (0, 0), (4, 1), 10, 60);
     settled(&d);
-    d.script(
-        "document.querySelector(\".panel[data-mode='gouraud'] .heat-toggle\").click(); return true;",
-    );
+    let toggle = d.element(".panel[data-mode='gouraud'] .heat-toggle");
+    d.call("POST", &format!("/element/{toggle}/click"), Some(json!({})));
     settled(&d);
     d.wait_for(
         "const c = document.querySelector(\".panel[data-mode='gouraud'] canvas.heat\"); return c.width === 512 && !c.classList.contains('stale');",
@@ -322,6 +366,15 @@ fn the_page_shows_the_modes_and_follows_the_light() {
     );
     let eye = d.script("return new URLSearchParams(location.search).get('eye');");
     assert!(eye.is_string(), "the camera moved: {eye}");
+    // exact-hit back on, for the screenshot: every mode again.
+    let box_hit = d.element("#modes input[value='exact-hit']");
+    d.call(
+        "POST",
+        &format!("/element/{box_hit}/click"),
+        Some(json!({})),
+    );
+    settled(&d);
+    assert_eq!(snapshot(&d)["order"], json!(want));
 
     // No request failed (aborted superseded fetches are the page's own
     // doing) and nothing was logged as an error.

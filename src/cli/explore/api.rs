@@ -12,7 +12,8 @@
 //!   error against the reference in `compare`'s colour map, saturating at
 //!   `scale` levels (default: the scale `compare` would pick for it alone).
 //! - `/api/sheet?<scene>[&modes=MODE,…]`: the `compare` sheet as a PNG.
-//! - `/api/info`: JSON, the OBJ files of `--mesh-dir` and the limits.
+//! - `/api/info`: JSON, the raster modes, the OBJ files of `--mesh-dir`
+//!   and the limits.
 
 use std::path::{Path, PathBuf};
 use std::sync::atomic::Ordering;
@@ -409,8 +410,9 @@ pub fn mesh_files(dir: &Path) -> Vec<String> {
 impl Request {
     /// The scene, built as the command line builds it, within the limits.
     fn build(&self) -> Result<BuiltScene, ApiError> {
-        let file = self.scene.scene_file().map_err(|e| bad(format!("{e:#}")))?;
-        let built = file.build().map_err(lib)?;
+        // The command line's own scene building: every scene flag it
+        // knows, and its error messages.
+        let built = self.scene.build().map_err(|e| bad(format!("{e:#}")))?;
         let triangles: u64 = built
             .scene
             .objects
@@ -691,7 +693,15 @@ pub fn info(shared: &Shared) -> Response {
         .as_deref()
         .map(mesh_files)
         .unwrap_or_default();
+    // The raster modes, for the page to offer: all of them, in the order
+    // sheets show them, and which need an analytic surface.
+    let modes: Vec<Value> = Shading::ALL
+        .into_iter()
+        .filter(|&m| m != Shading::Reference)
+        .map(|m| json!({"name": m.name(), "needs_surface": m.needs_surface()}))
+        .collect();
     Response::json(&json!({
+        "modes": modes,
         "meshes": files,
         "limits": {
             "max_side": MAX_SIDE,

@@ -11,7 +11,10 @@ const DEFAULTS = {
   kd: '1', ks: '0.5', shininess: '64', specular: 'phong', 'vertex-normals': '',
 };
 const SCENE_KEYS = Object.keys(DEFAULTS);
-const RASTER = ['flat', 'gouraud', 'phong', 'exact'];
+// The raster modes the server offers (from /api/info), in the sheets'
+// order, and those that need an analytic surface.
+let RASTER = [];
+let NEEDS_SURFACE = new Set();
 const BUILTIN = ['sphere', 'icosphere', 'torus', 'cube', 'plane'];
 
 const $ = (id) => document.getElementById(id);
@@ -48,12 +51,16 @@ function readUrl() {
   const modes = q.has('modes') ? q.get('modes').split(',').filter((m) => RASTER.includes(m)) : RASTER.slice();
   s.modes = modes;
   s.heat = q.has('heat') ? q.get('heat').split(',').filter((m) => RASTER.includes(m)) : [];
+  // Scene flags the page has no control for (newer ones, say) go to the
+  // server as they are: it parses them as the command line does.
+  s.extra = [...q].filter(([k]) => !SCENE_KEYS.includes(k) && k !== 'modes' && k !== 'heat');
   return s;
 }
 
 function sceneQuery(s) {
   const q = new URLSearchParams();
   for (const k of SCENE_KEYS) if (s[k] !== DEFAULTS[k] && s[k] !== '') q.set(k, s[k]);
+  for (const [k, v] of s.extra || []) q.append(k, v);
   return q;
 }
 
@@ -71,9 +78,10 @@ function writeUrl() {
 }
 
 function isObj(s) { return !BUILTIN.includes(s.mesh.split(':')[0]); }
-// Modes the scene has: `exact` needs an analytic surface; on an OBJ mesh
-// `phong` is the reference.
-function shownModes(s) { return s.modes.filter((m) => !isObj(s) || (m !== 'exact' && m !== 'phong')); }
+// Modes the scene has: some need an analytic surface, which an OBJ mesh
+// lacks; there `phong` is the reference.
+function unavailable(s, m) { return isObj(s) && (NEEDS_SURFACE.has(m) || m === 'phong'); }
+function shownModes(s) { return s.modes.filter((m) => !unavailable(s, m)); }
 function referenceShading(s) { return isObj(s) ? 'phong' : 'reference'; }
 
 // ---- Requests: one in flight per channel, the latest pending ----------
@@ -530,7 +538,7 @@ function setup() {
     if (k === 'sphere' || k === 'torus') { $('segments').value = a; $('rings').value = b; memory[k] = [a, b]; }
     if (k === 'icosphere') { $('levels').value = a; memory[k] = [a]; }
     for (const id of ['segments', 'rings', 'levels']) document.querySelector(`output[for="${id}"]`).value = $(id).value;
-    for (const box of document.querySelectorAll('#modes input')) box.disabled = isObj(state) && (box.value === 'exact' || box.value === 'phong');
+    for (const box of document.querySelectorAll('#modes input')) box.disabled = unavailable(state, box.value);
   });
   for (const id of ['segments', 'rings', 'levels']) {
     $(id).addEventListener('input', () => {
@@ -569,7 +577,7 @@ function setup() {
     refreshers.push(() => { box.checked = state.modes.includes(m); });
   }
   $('reset').addEventListener('click', () => {
-    state = { ...DEFAULTS, modes: RASTER.slice(), heat: [] };
+    state = { ...DEFAULTS, modes: RASTER.slice(), heat: [], extra: [] };
     refresh();
     changed();
   });
@@ -581,6 +589,8 @@ async function main() {
   try {
     const info = await (await fetchOk('/api/info')).json();
     meshFiles = info.meshes;
+    RASTER = info.modes.map((m) => m.name);
+    NEEDS_SURFACE = new Set(info.modes.filter((m) => m.needs_surface).map((m) => m.name));
   } catch (e) {
     showError(e.message);
   }
