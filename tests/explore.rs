@@ -421,6 +421,39 @@ fn bad_input_gets_400_with_the_clis_message() {
         assert_eq!(r.header("content-type"), Some("application/json"));
         assert_eq!(r.json()["error"], line, "{case:?}");
     }
+    // Every scene flag the command line has (those added later too) is a
+    // parameter, parsed by the command line's own code: a bad value gets
+    // the command line's message. (`scene` is refused, and `mesh` takes
+    // only built-ins and `--mesh-dir` names here: both tested elsewhere.)
+    let flags_of = <SceneArgs as clap::Args>::augment_args(clap::Command::new("x"));
+    let mut seen = 0;
+    for arg in flags_of.get_arguments() {
+        let Some(long) = arg.get_long() else { continue };
+        if long == "scene" || long == "mesh" {
+            continue;
+        }
+        let case = [(long, "bogus")];
+        let o = bin()
+            .args(["render", "--width=8", "--height=8", "-o"])
+            .arg(d.join("x.png"))
+            .args(flags(&case))
+            .output()
+            .unwrap();
+        let r = get(
+            s.addr(),
+            &format!("/api/render?width=8&height=8&{}", query(&case)),
+        );
+        if o.status.success() {
+            assert_eq!(r.status, 200, "--{long}: {}", r.text());
+        } else {
+            let stderr = String::from_utf8(o.stderr).unwrap();
+            let line = stderr.trim_end().strip_prefix("error: ").unwrap();
+            assert_eq!(r.status, 400, "--{long}: {}", r.text());
+            assert_eq!(r.json()["error"], line, "--{long}");
+        }
+        seen += 1;
+    }
+    assert!(seen >= 19, "the scene flags: {seen}");
     // What only explore refuses.
     for (q, needle) in [
         ("scene=assets/scenes/torus.toml", "scene"),
