@@ -4,6 +4,7 @@
 mod bench;
 mod compare;
 mod crease;
+mod explore;
 mod mesh;
 mod orbit;
 mod render;
@@ -50,6 +51,9 @@ pub enum Command {
     /// Move the light along an arc and track every mode's highlight against the reference's.
     #[command(after_help = orbit::AFTER_HELP)]
     Orbit(orbit::OrbitArgs),
+    /// Serve a local page that shows every mode against the reference, live, and its HTTP API.
+    #[command(after_help = explore::AFTER_HELP)]
+    Explore(explore::ExploreArgs),
 }
 
 /// Runs a parsed command line.
@@ -62,10 +66,11 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Bench(a) => bench::run(a),
         Command::Sweep(a) => sweep::run(a),
         Command::Orbit(a) => orbit::run(a),
+        Command::Explore(a) => explore::run(a),
     }
 }
 
-fn parse_shading(s: &str) -> Result<Shading, String> {
+pub(crate) fn parse_shading(s: &str) -> Result<Shading, String> {
     Shading::parse(s).ok_or_else(|| {
         let names: Vec<&str> = Shading::ALL.iter().map(|m| m.name()).collect();
         format!("`{s}` is not one of {}", names.join(", "))
@@ -74,7 +79,7 @@ fn parse_shading(s: &str) -> Result<Shading, String> {
 
 /// Render options for a built scene: its size and culling, with the
 /// command's mode and thread count.
-fn options(built: &BuiltScene, shading: Shading, threads: usize) -> RenderOptions {
+pub(crate) fn options(built: &BuiltScene, shading: Shading, threads: usize) -> RenderOptions {
     RenderOptions {
         width: built.width,
         height: built.height,
@@ -114,7 +119,7 @@ fn grouped(n: usize) -> String {
 }
 
 /// One line describing a built scene's camera, lights and first material.
-fn scene_line(built: &BuiltScene, mesh_label: &str) -> String {
+pub(crate) fn scene_line(built: &BuiltScene, mesh_label: &str) -> String {
     let scene = &built.scene;
     let m = scene
         .objects
