@@ -3,14 +3,21 @@
 # in one run, interleaved, on the same machine.
 #
 # usage: scripts/bench.sh [--quick] [--repeats R] [--frames N] [--warmup N]
-#                         [--only main,tris,res,skips] [--no-peers]
+#                         [--only main,tris,res,skips,reference] [--no-peers]
+#                         [--baseline COMMIT] [--ref-frames N] [--ref-warmup N]
 #                         [--out FILE.md] [--results FILE.jsonl] [--scratch DIR]
 #
 #   --quick        smoke test: 1 repeat, 5 frames, 1 warm-up frame
 #   --repeats R    runs of every configuration, interleaved A B C A B C … [3]
 #   --frames N     timed frames per run [20];  --warmup N  untimed frames [3]
-#   --only LIST    sections to run (comma-separated) [main,tris,res,skips]
+#   --only LIST    sections to run (comma-separated) [main,tris,res,skips,reference]
 #   --no-peers     shadelab only, even if ../shared/tools exists
+#   --baseline C   also build commit C (a git worktree and its own target dir
+#                  under target/bench-baseline/, seeded from target/release so
+#                  that only the crate compiles) and time it in the reference
+#                  section, interleaved with this tree: the speed-up is
+#                  measured side by side in one run
+#   --ref-frames N timed frames per reference run [5]; --ref-warmup N [1]
 #   --out FILE     also write the markdown tables to FILE
 #   --results FILE raw JSON lines [target/bench/results-DATE.jsonl]
 #   --scratch DIR  peer builds, OBJs, scene files [target/bench-scratch]
@@ -28,6 +35,9 @@
 #   skips  shadelab, 1 thread, 1920x1080 sphere:256x128: one sphere vs ten
 #          overlapping spheres back-to-front / front-to-back, ks 0 vs 0.5,
 #          gouraud vs phong.
+#   reference  `shadelab bench --shading reference` at 512x512, 4x4 samples,
+#          the default sphere:16x8 and torus:48x24, 1 and 2 threads; with
+#          --baseline, the baseline commit's binary beside each run.
 # Each table cell is the median over the repeats of each run's median frame.
 set -euo pipefail
 
@@ -37,8 +47,11 @@ cd "$ROOT"
 REPEATS=3
 FRAMES=20
 WARMUP=3
-ONLY=main,tris,res,skips
+ONLY=main,tris,res,skips,reference
 PEERS=1
+BASELINE=
+REF_FRAMES=5
+REF_WARMUP=1
 OUT=
 RESULTS=
 SCRATCH=$ROOT/target/bench-scratch
@@ -59,6 +72,9 @@ while [[ $# -gt 0 ]]; do
     --warmup) need_arg "$@"; WARMUP=$2; shift 2 ;;
     --only) need_arg "$@"; ONLY=$2; shift 2 ;;
     --no-peers) PEERS=0; shift ;;
+    --baseline) need_arg "$@"; BASELINE=$2; shift 2 ;;
+    --ref-frames) need_arg "$@"; REF_FRAMES=$2; shift 2 ;;
+    --ref-warmup) need_arg "$@"; REF_WARMUP=$2; shift 2 ;;
     --out) need_arg "$@"; OUT=$2; shift 2 ;;
     --results) need_arg "$@"; RESULTS=$2; shift 2 ;;
     --scratch) need_arg "$@"; SCRATCH=$2; shift 2 ;;
@@ -69,19 +85,21 @@ while [[ $# -gt 0 ]]; do
     *) die "unknown option $1 (see --help)" ;;
     esac
 done
-for v in REPEATS FRAMES; do
+for v in REPEATS FRAMES REF_FRAMES; do
     [[ ${!v} =~ ^[1-9][0-9]*$ ]] || die "${v,,} must be a positive integer"
 done
 [[ $WARMUP =~ ^[0-9]+$ ]] || die "warmup must be a non-negative integer"
+[[ $REF_WARMUP =~ ^[0-9]+$ ]] || die "ref-warmup must be a non-negative integer"
 [[ $WARMUP -ge 1 ]] || echo "bench.sh: note: --warmup 0 times llvmpipe's shader JIT" >&2
 has() { [[ ,$ONLY, == *,$1,* ]]; }
 for s in ${ONLY//,/ }; do
-    case $s in main | tris | res | skips) ;; *) die "unknown section $s" ;; esac
+    case $s in main | tris | res | skips | reference) ;; *) die "unknown section $s" ;; esac
 done
+[[ -z $BASELINE ]] || has reference || die "--baseline times the reference section: add it to --only"
 
 # Only the main table and the curves use the peers.
 has main || has tris || has res || PEERS=0
-for tool in cargo python3 timeout; do
+for tool in cargo git python3 timeout; do
     command -v "$tool" >/dev/null || die "$tool not found"
 done
 
@@ -101,6 +119,40 @@ if ! cargo build --release --bin shadelab >"$LOGDIR/shadelab-build.log" 2>&1; th
 fi
 SHADELAB=$ROOT/target/release/shadelab
 [[ -x $SHADELAB ]] || die "$SHADELAB missing after the build"
+
+# The baseline commit: its own worktree and target dir, built once and kept
+# (target/bench-baseline/shadelab-SHORT).
+BASE_BIN=
+BASE_SHORT=
+if [[ -n $BASELINE ]]; then
+    BASE_SHORT=$(git -C "$ROOT" rev-parse --short "$BASELINE^{commit}" 2>/dev/null) ||
+        die "--baseline $BASELINE is not a commit of this repository"
+    BASE_DIR=$ROOT/target/bench-baseline
+    BASE_BIN=$BASE_DIR/shadelab-$BASE_SHORT
+    if [[ ! -x $BASE_BIN ]]; then
+        echo "== building the baseline $BASE_SHORT (release) in $BASE_DIR" >&2
+        mkdir -p "$BASE_DIR"
+        src=$BASE_DIR/src-$BASE_SHORT
+        if [[ ! -d $src ]]; then
+            git -C "$ROOT" worktree prune
+            git -C "$ROOT" worktree add --detach "$src" "$BASE_SHORT" >"$LOGDIR/baseline-worktree.log" 2>&1 ||
+                die "git worktree add failed (log: $LOGDIR/baseline-worktree.log)"
+        fi
+        # Dependencies built by this tree's release profile are reused.
+        if [[ ! -d $BASE_DIR/target/release && -d $ROOT/target/release ]]; then
+            mkdir -p "$BASE_DIR/target"
+            cp -a "$ROOT/target/release" "$BASE_DIR/target/"
+        fi
+        if ! (cd "$src" && CARGO_TARGET_DIR=$BASE_DIR/target cargo build --release --bin shadelab) \
+            >"$LOGDIR/baseline-build.log" 2>&1; then
+            tail -n 30 "$LOGDIR/baseline-build.log" >&2
+            die "baseline build failed (log: $LOGDIR/baseline-build.log)"
+        fi
+        cp "$BASE_DIR/target/release/shadelab" "$BASE_BIN.tmp"
+        mv "$BASE_BIN.tmp" "$BASE_BIN"
+    fi
+    echo "== baseline: $BASE_BIN" >&2
+fi
 
 SHARED=${BENCH_SHARED:-$ROOT/../shared}
 GLREF=${GLREF:-}
@@ -240,6 +292,9 @@ euc() { # section case threads mode args...
     echo "commit $(git -C "$ROOT" rev-parse --short HEAD 2>/dev/null || echo '?')$(git -C "$ROOT" diff --quiet 2>/dev/null || echo ' (dirty)'), $(rustc --version)"
     echo "cpu: $(sed -n 's/^model name[[:space:]]*: //p' /proc/cpuinfo | head -n 1), $(nproc) logical cpus"
     echo "repeats $REPEATS, frames $FRAMES, warm-up $WARMUP; llvmpipe: ${GLREF:-none}; euc: ${EUCREF:-none}"
+    if has reference; then
+        echo "reference: frames $REF_FRAMES, warm-up $REF_WARMUP; baseline: ${BASE_SHORT:-none}"
+    fi
 } >"$SCRATCH/header.txt"
 
 # ---------------------------------------------------------------- main table
@@ -308,6 +363,26 @@ if has skips; then
         shadelab skips one_phong_ks0 1 phong --scene "$ONE" --ks 0
         shadelab skips one_gouraud 1 gouraud --scene "$ONE"
         shadelab skips one_gouraud_ks0 1 gouraud --scene "$ONE" --ks 0
+    done
+fi
+
+# ---------------------------------------------------------------- reference
+if has reference; then
+    echo "== reference (512x512, 4x4 samples${BASE_SHORT:+, baseline $BASE_SHORT interleaved})" >&2
+    RF=(bench --frames "$REF_FRAMES" --warmup "$REF_WARMUP" --shading reference)
+    for rep in $(seq 1 "$REPEATS"); do
+        for c in sphere torus; do
+            case $c in
+            sphere) MESH=(--mesh sphere:16x8) ;;
+            torus) MESH=(--mesh torus:48x24) ;;
+            esac
+            for t in 1 2; do
+                run reference "$c" shadelab "$t" "$rep" "$SHADELAB" "${RF[@]}" --threads "$t" "${MESH[@]}"
+                if [[ -n $BASE_BIN ]]; then
+                    run reference "$c" baseline "$t" "$rep" "$BASE_BIN" "${RF[@]}" --threads "$t" "${MESH[@]}"
+                fi
+            done
+        done
     done
 fi
 

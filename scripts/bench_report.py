@@ -5,7 +5,8 @@ usage: bench_report.py [--header FILE] RESULTS.jsonl
 
 Every line is one run: {"section", "case", "tool", "threads", "rep",
 "pixels_shaded", "load1", "out"}, where "out" is the tool's own JSON line
-(null when the run failed). A cell is the median over the repeats of the
+(null when the run failed); "tool" is shadelab, baseline (another commit's
+shadelab, in the reference section), llvmpipe or euc. A cell is the median over the repeats of the
 runs' median frame times (shadelab/euc `frame_ms_median`, glref
 `draw_ms_median`, i.e. draw + glFinish).
 """
@@ -20,6 +21,10 @@ MAIN_CASES = {
     "b": "1920x1080 sphere:256x128 gouraud",
     "c": "1920x1080 sphere:1024x512 phong",
     "d": "512x512 bunny phong",
+}
+REFERENCE_CASES = {
+    "sphere": "512x512 sphere:16x8",
+    "torus": "512x512 torus:48x24",
 }
 SKIPS = [
     ("one_phong", "one sphere, phong, ks 0.5 (baseline)"),
@@ -185,6 +190,30 @@ def main(argv):
                      "ns/shaded px"], rows)
             + "\n\nTen spheres: sphere:256x128 at z = -9 … 0 (camera at z = 3), all covered by"
             " the nearest one."
+        )
+
+    cases = runs.cases("reference")
+    if cases:
+        has_base = any(runs.med("reference", c, "baseline", t) is not None for c in cases for t in (1, 2))
+        rows = []
+        for c in [c for c in REFERENCE_CASES if c in cases]:
+            for t in (1, 2):
+                cur = runs.med("reference", c, "shadelab", t)
+                if cur is None:
+                    continue
+                row = [REFERENCE_CASES[c], str(t)]
+                if has_base:
+                    base = runs.med("reference", c, "baseline", t)
+                    row += [f_ms(base), f_ms(cur), f_ratio(base, cur)]
+                else:
+                    row += [f_ms(cur)]
+                rows.append(row)
+        head = ["case", "threads"] + (["baseline ms", "shadelab ms", "speed-up"] if has_base else ["shadelab ms"])
+        parts.append(
+            "### Reference frame time, ms (4x4 samples per pixel)\n\n"
+            + table(head, rows)
+            + ("\n\nspeed-up = baseline / shadelab, the two timed in the same run, interleaved."
+               if has_base else "")
         )
 
     notes = []

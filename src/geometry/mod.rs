@@ -17,3 +17,4 @@ pub use normals::{face_normal, VertexNormals};
 pub use obj::{load_obj, parse_obj, MAX_OBJ_BYTES};
 pub use spec::{MeshSpec, MAX_BUILTIN_TRIANGLES};
 pub use surface::Surface;
+pub(crate) use surface::{Vec3Lanes, D8, LANES, M8};

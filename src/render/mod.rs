@@ -273,6 +273,36 @@ impl Renderer {
         opts: &RenderOptions,
         image: &mut Image,
     ) -> Result<()> {
+        self.render_frame(scene, opts, image, None)
+    }
+
+    /// Renders a frame into `image` as [`render_into`](Self::render_into)
+    /// does (the same image), and reports `progress(done, total)` as it
+    /// goes: for `reference`, as each row of tiles finishes (in order,
+    /// from the thread that finished it); for the raster modes, which take
+    /// milliseconds, once at the end.
+    /// For a long single render, e.g. a progress bar.
+    pub fn render_with_progress(
+        &mut self,
+        scene: &Scene,
+        opts: &RenderOptions,
+        image: &mut Image,
+        progress: &(dyn Fn(usize, usize) + Sync),
+    ) -> Result<()> {
+        self.render_frame(scene, opts, image, Some(progress))?;
+        if opts.shading != Shading::Reference {
+            progress(1, 1);
+        }
+        Ok(())
+    }
+
+    fn render_frame(
+        &mut self,
+        scene: &Scene,
+        opts: &RenderOptions,
+        image: &mut Image,
+        progress: Option<&(dyn Fn(usize, usize) + Sync)>,
+    ) -> Result<()> {
         opts.validate()?;
         scene.validate()?;
         if opts.shading.needs_surface() {
@@ -293,7 +323,7 @@ impl Renderer {
             Shading::Phong => frame::draw::<modes::Phong>(b, w, scene, opts, rgba)?,
             Shading::Exact => frame::draw::<modes::Exact>(b, w, scene, opts, rgba)?,
             Shading::Reference => {
-                reference::draw(scene, opts, w, rgba, None)?;
+                reference::draw(scene, opts, w, rgba, None, progress)?;
                 FrameStats::default()
             }
         };
@@ -326,6 +356,7 @@ impl Renderer {
             &self.workers,
             image.as_rgba_mut(),
             Some(&mut covered),
+            None,
         )?;
         self.stats = FrameStats::default();
         Ok(covered)

@@ -1,18 +1,36 @@
 //! The `reference` mode: the analytic surfaces ray-cast per sample, with
 //! the true hit point and true normal, box-filtered in linear light.
+//!
+//! [`RayCaster::cast`] is the plain path, one ray at a time. Frames take a
+//! faster one with the same arithmetic, so the same bits ([`packet`]):
+//! tiles of the image that no object's bounds reach are background
+//! without a ray ([`bounds`]), and the rays of the others go in packets
+//! of eight, lane by lane, through the intersection, the normal and the
+//! shading.
+
+mod bounds;
+mod packet;
+#[cfg(test)]
+mod tests;
+
+use std::sync::Mutex;
 
 use glam::{DAffine3, DMat3, DVec3, Vec3};
 
-use super::bands::{for_each_with, thread_count, BAND_ROWS};
+use super::bands::{for_each_with, thread_count};
 use super::pool::Workers;
 use super::RenderOptions;
 use crate::error::{Error, Result};
 use crate::geometry::Surface;
 use crate::scene::Scene;
-use crate::shade::{encode_srgb8, shade, Lighting, SurfaceParams};
+use crate::shade::{Lighting, SurfaceParams};
+
+/// A reported progress: `(done, total)` in units of work (rows of tiles).
+pub(crate) type Progress<'a> = &'a (dyn Fn(usize, usize) + Sync);
 
 struct Target {
     surface: Surface,
+    model: DAffine3,
     world_to_object: DAffine3,
     /// The eye in object space (the same for every ray).
     eye: DVec3,
@@ -57,6 +75,7 @@ impl RayCaster {
                 })?;
                 Ok(Target {
                     surface,
+                    model: o.model,
                     world_to_object: o.model.inverse(),
                     eye: o.model.inverse().transform_point3(scene.camera.eye),
                     normal_matrix: o.normal_matrix()?,
@@ -77,14 +96,24 @@ impl RayCaster {
         })
     }
 
+    /// The `ndc_x` factor of the ray through window column `x`.
+    fn column(&self, x: f64) -> f64 {
+        let ndc_x = 2.0 * x / self.size.0 - 1.0;
+        ndc_x * self.tan * self.aspect
+    }
+
+    /// The `ndc_y` factor of the ray through window row `y`.
+    fn row(&self, y: f64) -> f64 {
+        let ndc_y = 1.0 - 2.0 * y / self.size.1;
+        ndc_y * self.tan
+    }
+
     /// The world-space direction through window point `(x, y)` (pixels, y
     /// down), scaled to unit length along the view axis so that the ray
     /// parameter is the view depth.
     fn direction(&self, x: f64, y: f64) -> DVec3 {
         let (right, up, fwd) = self.basis;
-        let ndc_x = 2.0 * x / self.size.0 - 1.0;
-        let ndc_y = 1.0 - 2.0 * y / self.size.1;
-        fwd + right * (ndc_x * self.tan * self.aspect) + up * (ndc_y * self.tan)
+        fwd + right * self.column(x) + up * self.row(y)
     }
 
     /// The first surface hit through window point `(x, y)` with view depth
@@ -117,49 +146,50 @@ impl RayCaster {
 }
 
 /// Renders the reference image into `rgba` and, if asked, marks in
-/// `coverage` the pixels that any of their samples hit.
+/// `coverage` the pixels that any of their samples hit. `progress` hears
+/// `(done, total)` as rows of tiles finish, in order, from the threads
+/// that finish them.
 pub(crate) fn draw(
     scene: &Scene,
     opts: &RenderOptions,
     workers: &Workers,
     rgba: &mut [u8],
     coverage: Option<&mut [bool]>,
+    progress: Option<Progress<'_>>,
+) -> Result<()> {
+    draw_with(
+        scene,
+        opts,
+        workers,
+        rgba,
+        coverage,
+        progress,
+        packet::Build::best(),
+    )
+}
+
+/// [`draw`] in a given build of the packet loops.
+fn draw_with(
+    scene: &Scene,
+    opts: &RenderOptions,
+    workers: &Workers,
+    rgba: &mut [u8],
+    coverage: Option<&mut [bool]>,
+    progress: Option<Progress<'_>>,
+    build: packet::Build,
 ) -> Result<()> {
     let caster = RayCaster::new(scene, opts.width, opts.height)?;
     let lighting = Lighting::new(scene);
-    let w = opts.width as usize;
-    let n = opts.reference_samples.max(1) as usize;
     let bg = scene.background.clamp(Vec3::ZERO, Vec3::ONE).as_dvec3();
-    let work = |(b, rows, mut covered): (usize, &mut [u8], Option<&mut [bool]>), _: &mut ()| {
-        for (r, row) in rows.chunks_exact_mut(4 * w).enumerate() {
-            let y = b * BAND_ROWS + r;
-            for (x, px) in row.chunks_exact_mut(4).enumerate() {
-                let mut sum = DVec3::ZERO;
-                let mut any = false;
-                for sy in 0..n {
-                    for sx in 0..n {
-                        let fx = x as f64 + (sx as f64 + 0.5) / n as f64;
-                        let fy = y as f64 + (sy as f64 + 0.5) / n as f64;
-                        sum += match caster.cast(fx, fy) {
-                            Some(hit) => {
-                                any = true;
-                                let params = &caster.targets[hit.object].params;
-                                shade(params, &lighting, hit.point.as_vec3(), hit.normal.as_vec3())
-                                    .as_dvec3()
-                            }
-                            None => bg,
-                        };
-                    }
-                }
-                let c = (sum / (n * n) as f64).as_vec3();
-                px.copy_from_slice(&[encode_srgb8(c.x), encode_srgb8(c.y), encode_srgb8(c.z), 255]);
-                if let Some(cov) = covered.as_deref_mut() {
-                    cov[r * w + x] = any;
-                }
-            }
-        }
-    };
-    let band_px = BAND_ROWS * w;
+    let frame = packet::Frame::new(
+        &caster,
+        &lighting,
+        opts.reference_samples.max(1) as usize,
+        bg,
+        build,
+    );
+    let w = opts.width as usize;
+    let band_px = packet::TILE * w;
     let bands: Vec<_> = match coverage {
         Some(cov) => rgba
             .chunks_mut(4 * band_px)
@@ -173,13 +203,23 @@ pub(crate) fn draw(
             .map(|(b, rows)| (b, rows, None))
             .collect(),
     };
+    let total = bands.len();
+    let done = Mutex::new(0);
     for_each_with(
         bands,
         workers,
         thread_count(opts.threads),
         &mut Vec::new(),
-        || (),
-        work,
+        Vec::new,
+        |(b, rows, covered), candidates| {
+            frame.band(b * packet::TILE, rows, covered, candidates);
+            if let Some(report) = progress {
+                // Under the lock, so that the reports come in order.
+                let mut done = done.lock().unwrap_or_else(|e| e.into_inner());
+                *done += 1;
+                report(*done, total);
+            }
+        },
     );
     Ok(())
 }

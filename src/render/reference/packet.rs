@@ -1,0 +1,324 @@
+//! The frame's inner loops: tiles of `TILE`×`TILE` pixels, each row of
+//! samples in packets of [`LANES`] rays.
+//!
+//! Every value is computed by the same operations, in the same order, as
+//! [`RayCaster::cast`] and the plain per-sample loop compute it (the ray
+//! direction, the intersection, the normal, the shading, the sum over the
+//! pixel's samples in row order), only for eight samples at a time, so a
+//! pixel's bits do not depend on the path (the tests compare them). The
+//! loops are plain Rust over eight-lane arrays, compiled once as they are
+//! and once with AVX2 where the CPU has it; no fused multiply-adds in
+//! either, so both give the same bits.
+
+use glam::DVec3;
+
+use super::bounds::Bounds;
+use super::RayCaster;
+use crate::geometry::{Vec3Lanes, D8, LANES, M8};
+use crate::shade::equation::shade_any;
+use crate::shade::lanes::{F8, V3};
+use crate::shade::{encode_srgb8, Lighting};
+
+/// The side of a tile, in pixels: the unit of the bounds test, and the
+/// height of a band of work.
+pub(super) const TILE: usize = 8;
+
+/// Which build of the loops runs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(super) enum Build {
+    /// Plain Rust, for any CPU.
+    Portable,
+    /// x86-64 with AVX2.
+    #[cfg(target_arch = "x86_64")]
+    Avx2,
+    /// x86-64 with AVX-512 (F, VL, BW, DQ) as well: a packet's `f64`s in
+    /// one register.
+    #[cfg(target_arch = "x86_64")]
+    Avx512,
+}
+
+impl Build {
+    /// The widest build the CPU runs.
+    pub(super) fn best() -> Build {
+        *Build::available().last().unwrap_or(&Build::Portable)
+    }
+
+    /// Every build the CPU runs, from plain to widest.
+    pub(super) fn available() -> Vec<Build> {
+        #[allow(unused_mut)]
+        let mut out = vec![Build::Portable];
+        #[cfg(target_arch = "x86_64")]
+        {
+            use std::arch::is_x86_feature_detected as has;
+            if has!("avx2") {
+                out.push(Build::Avx2);
+                if has!("avx512f") && has!("avx512vl") && has!("avx512bw") && has!("avx512dq") {
+                    out.push(Build::Avx512);
+                }
+            }
+        }
+        out
+    }
+}
+
+/// A frame's rays and shading, prepared once and shared by its bands.
+pub(super) struct Frame<'a> {
+    caster: &'a RayCaster,
+    lighting: &'a Lighting,
+    bounds: Bounds,
+    /// Samples per pixel along each axis.
+    n: usize,
+    width: usize,
+    /// Per sample column `x·n + sx`: the part of the ray direction that
+    /// depends on it, `fwd + right·column(x + (sx + ½)/n)`, by component.
+    cols: [Vec<f64>; 3],
+    /// Per sample row `y·n + sy`: `row(y + (sy + ½)/n)`.
+    rows: Vec<f64>,
+    /// The pixel of each sample of a tile's row, `k / n`.
+    pixel_of: [u8; TILE * 16],
+    background: DVec3,
+    /// A pixel that no sample hits.
+    background_pixel: [u8; 4],
+    build: Build,
+}
+
+impl<'a> Frame<'a> {
+    pub(super) fn new(
+        caster: &'a RayCaster,
+        lighting: &'a Lighting,
+        n: usize,
+        background: DVec3,
+        build: Build,
+    ) -> Self {
+        let (width, height) = (caster.size.0 as usize, caster.size.1 as usize);
+        let offset = |s: usize| (s as f64 + 0.5) / n as f64;
+        let (right, _, fwd) = caster.basis;
+        let mut cols = [Vec::new(), Vec::new(), Vec::new()];
+        for x in 0..width {
+            for sx in 0..n {
+                let d = fwd + right * caster.column(x as f64 + offset(sx));
+                for (c, v) in cols.iter_mut().zip(d.to_array()) {
+                    c.push(v);
+                }
+            }
+        }
+        // Padding, so that a packet at the end of a row reads eight
+        // columns (the lanes past it are dropped).
+        for c in &mut cols {
+            let last = c.last().copied().unwrap_or(1.0);
+            c.extend([last; LANES]);
+        }
+        let rows = (0..height)
+            .flat_map(|y| (0..n).map(move |sy| (y, sy)))
+            .map(|(y, sy)| caster.row(y as f64 + offset(sy)))
+            .collect();
+        // The sum of n² background samples, as a pixel that none hits
+        // adds them.
+        let mut sum = DVec3::ZERO;
+        for _ in 0..n * n {
+            sum += background;
+        }
+        let c = (sum / (n * n) as f64).as_vec3();
+        Frame {
+            caster,
+            lighting,
+            bounds: Bounds::new(caster),
+            n,
+            width,
+            cols,
+            rows,
+            pixel_of: std::array::from_fn(|k| (k / n) as u8),
+            background,
+            background_pixel: [encode_srgb8(c.x), encode_srgb8(c.y), encode_srgb8(c.z), 255],
+            build,
+        }
+    }
+
+    /// Renders the band of rows from `y0` (a multiple of `TILE`) into
+    /// `rgba` (its rows) and `covered`. `candidates` is scratch.
+    pub(super) fn band(
+        &self,
+        y0: usize,
+        rgba: &mut [u8],
+        covered: Option<&mut [bool]>,
+        candidates: &mut Vec<usize>,
+    ) {
+        match self.build {
+            Build::Portable => self.band_body(y0, rgba, covered, candidates),
+            #[cfg(target_arch = "x86_64")]
+            // SAFETY: `Build::Avx2` is only chosen where the CPU has AVX2.
+            Build::Avx2 => unsafe { self.band_avx2(y0, rgba, covered, candidates) },
+            #[cfg(target_arch = "x86_64")]
+            // SAFETY: as above, AVX-512.
+            Build::Avx512 => unsafe { self.band_avx512(y0, rgba, covered, candidates) },
+        }
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,avx512f,avx512vl,avx512bw,avx512dq")]
+    unsafe fn band_avx512(
+        &self,
+        y0: usize,
+        rgba: &mut [u8],
+        covered: Option<&mut [bool]>,
+        candidates: &mut Vec<usize>,
+    ) {
+        self.band_body(y0, rgba, covered, candidates)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn band_avx2(
+        &self,
+        y0: usize,
+        rgba: &mut [u8],
+        covered: Option<&mut [bool]>,
+        candidates: &mut Vec<usize>,
+    ) {
+        self.band_body(y0, rgba, covered, candidates)
+    }
+
+    #[inline(always)]
+    fn band_body(
+        &self,
+        y0: usize,
+        rgba: &mut [u8],
+        mut covered: Option<&mut [bool]>,
+        candidates: &mut Vec<usize>,
+    ) {
+        let w = self.width;
+        let rows = rgba.len() / (4 * w);
+        for x0 in (0..w).step_by(TILE) {
+            let tw = TILE.min(w - x0);
+            let rect = [x0, y0, x0 + tw, y0 + rows].map(|v| v as f64);
+            self.bounds.candidates(self.caster, rect, candidates);
+            for r in 0..rows {
+                let px = r * w + x0;
+                let out = &mut rgba[4 * px..4 * (px + tw)];
+                let mut hit = [false; TILE];
+                if candidates.is_empty() {
+                    for p in out.chunks_exact_mut(4) {
+                        p.copy_from_slice(&self.background_pixel);
+                    }
+                } else {
+                    self.pixel_row(x0, tw, y0 + r, candidates, out, &mut hit);
+                }
+                if let Some(cov) = covered.as_deref_mut() {
+                    cov[px..px + tw].copy_from_slice(&hit[..tw]);
+                }
+            }
+        }
+    }
+
+    /// The `tw` pixels from `(x0, y)` into `out`, and which of them any
+    /// sample hits into `hit`.
+    #[inline(always)]
+    fn pixel_row(
+        &self,
+        x0: usize,
+        tw: usize,
+        y: usize,
+        candidates: &[usize],
+        out: &mut [u8],
+        hit: &mut [bool; TILE],
+    ) {
+        let n = self.n;
+        let (_, up, _) = self.caster.basis;
+        let mut sum = [DVec3::ZERO; TILE];
+        let samples = tw * n;
+        let first = x0 * n;
+        for sy in 0..n {
+            let lift = up * self.rows[y * n + sy];
+            for p0 in (0..samples).step_by(LANES) {
+                // Lanes past the row take the samples after it (the
+                // columns are padded): cast, and dropped.
+                let at = first + p0;
+                let dir = Vec3Lanes {
+                    x: D8::load(&self.cols[0][at..]) + D8::splat(lift.x),
+                    y: D8::load(&self.cols[1][at..]) + D8::splat(lift.y),
+                    z: D8::load(&self.cols[2][at..]) + D8::splat(lift.z),
+                };
+                let (colour, hits) = self.packet(&dir, candidates);
+                let c = Vec3Lanes::select(hits, &colour, &Vec3Lanes::splat(self.background));
+                // The samples of a pixel, in order.
+                for i in 0..LANES.min(samples - p0) {
+                    let px = self.pixel_of[p0 + i] as usize;
+                    hit[px] |= hits.at(i);
+                    sum[px] += c.lane(i);
+                }
+            }
+        }
+        for (px, p) in out.chunks_exact_mut(4).enumerate() {
+            let c = (sum[px] / (n * n) as f64).as_vec3();
+            p.copy_from_slice(&[encode_srgb8(c.x), encode_srgb8(c.y), encode_srgb8(c.z), 255]);
+        }
+    }
+
+    /// The colours of eight rays with world directions `dir` (in `f64`, as
+    /// the plain path converts them to sum), and which lanes hit.
+    #[inline(always)]
+    fn packet(&self, dir: &Vec3Lanes, candidates: &[usize]) -> (Vec3Lanes, M8) {
+        let caster = self.caster;
+        let none = D8::splat(f64::INFINITY);
+        let mut best = none;
+        // The object index of each lane's hit, as f64 (−1 for none).
+        let mut object = D8::splat(-1.0);
+        let mut d_best = Vec3Lanes::splat(DVec3::ZERO);
+        for &k in candidates {
+            let t = &caster.targets[k];
+            let d = dir.transform(&t.world_to_object.matrix3);
+            let hit = t.surface.intersect_lanes(t.eye, &d, caster.near);
+            // As `cast`: within far, and nearer than every earlier hit.
+            let take = hit.le(D8::splat(caster.far)) & hit.lt(best);
+            best = take.select(hit, best);
+            object = take.select(D8::splat(k as f64), object);
+            d_best = Vec3Lanes::select(take, &d, &d_best);
+        }
+        let hits = best.lt(none);
+        let mut colour = Vec3Lanes::splat(DVec3::ZERO);
+        if !hits.any() {
+            return (colour, hits);
+        }
+        // World points of the hits, in f32 for the shading.
+        let point = Vec3Lanes::splat(caster.eye).add(&dir.scale(best));
+        // One pass per object hit in the packet (usually one).
+        let mut todo = hits;
+        while let Some(first) = (0..LANES).find(|&i| todo.at(i)) {
+            let k = object.0[first];
+            let mine = object.eq(D8::splat(k));
+            todo = todo & !mine;
+            let t = &caster.targets[k as usize];
+            let p = Vec3Lanes::splat(t.eye).add(&d_best.scale(best));
+            let v = t.surface.gradient_lanes(&p).transform(&t.normal_matrix);
+            // `try_normalize`, else +z.
+            let rcp = D8::splat(1.0) / v.dot(&v).sqrt();
+            let ok = rcp.finite() & rcp.gt(D8::splat(0.0));
+            let normal = Vec3Lanes::select(ok, &v.scale(rcp), &Vec3Lanes::splat(DVec3::Z));
+            // Lanes of other objects or none take this group's first lane,
+            // so that every lane shades a real point.
+            let all = mine.all();
+            let f8 = |a: D8| {
+                F8(if all {
+                    a
+                } else {
+                    mine.select(a, D8::splat(a.0[first]))
+                }
+                .to_f32())
+            };
+            let c = shade_any::<F8>(
+                &t.params,
+                self.lighting,
+                V3::new(f8(point.x), f8(point.y), f8(point.z)),
+                V3::new(f8(normal.x), f8(normal.y), f8(normal.z)),
+            );
+            let wide = |a: F8| D8(a.0.map(|x| x as f64));
+            let c = Vec3Lanes {
+                x: wide(c.x),
+                y: wide(c.y),
+                z: wide(c.z),
+            };
+            colour = Vec3Lanes::select(mine, &c, &colour);
+        }
+        (colour, hits)
+    }
+}
