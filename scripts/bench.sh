@@ -12,11 +12,10 @@
 #   --frames N     timed frames per run [20];  --warmup N  untimed frames [3]
 #   --only LIST    sections to run (comma-separated) [main,tris,res,skips,reference]
 #   --no-peers     shadelab only, even if ../shared/tools exists
-#   --baseline C   also build commit C (a git worktree and its own target dir
-#                  under target/bench-baseline/, seeded from target/release so
-#                  that only the crate compiles) and time it in the reference
-#                  section, interleaved with this tree: the speed-up is
-#                  measured side by side in one run
+#   --baseline C   also build commit C (in a temporary git worktree, with
+#                  this tree's target dir, binary kept in target/bench-baseline/)
+#                  and time it in the reference section, interleaved with
+#                  this tree: the speed-up is measured side by side in one run
 #   --ref-frames N timed frames per reference run [5]; --ref-warmup N [1]
 #   --out FILE     also write the markdown tables to FILE
 #   --results FILE raw JSON lines [target/bench/results-DATE.jsonl]
@@ -34,7 +33,7 @@
 #   res    sphere:256x128 phong, 2 threads, 256x256 … 3840x2160.
 #   skips  shadelab, 1 thread, 1920x1080 sphere:256x128: one sphere vs ten
 #          overlapping spheres back-to-front / front-to-back, ks 0 vs 0.5,
-#          gouraud vs phong.
+#          gouraud vs phong, exact-hit vs phong.
 #   reference  `shadelab bench --shading reference` at 512x512, 4x4 samples,
 #          the default sphere:16x8 and torus:48x24, 1 and 2 threads; with
 #          --baseline, the baseline commit's binary beside each run.
@@ -112,16 +111,11 @@ mkdir -p "$LOGDIR"
 T0=$SECONDS
 
 # ---------------------------------------------------------------- builds
-echo "== building shadelab (release)" >&2
-if ! cargo build --release --bin shadelab >"$LOGDIR/shadelab-build.log" 2>&1; then
-    tail -n 30 "$LOGDIR/shadelab-build.log" >&2
-    die "shadelab build failed (log: $LOGDIR/shadelab-build.log)"
-fi
-SHADELAB=$ROOT/target/release/shadelab
-[[ -x $SHADELAB ]] || die "$SHADELAB missing after the build"
-
-# The baseline commit: its own worktree and target dir, built once and kept
-# (target/bench-baseline/shadelab-SHORT).
+# The baseline commit first: checked out in a temporary git worktree and
+# built in this tree's target dir (the dependencies are shared, only the
+# crate compiles; no second target dir), its binary kept as
+# target/bench-baseline/shadelab-SHORT for later runs. This tree's build
+# comes after, so target/release/shadelab is this tree's.
 BASE_BIN=
 BASE_SHORT=
 if [[ -n $BASELINE ]]; then
@@ -130,29 +124,37 @@ if [[ -n $BASELINE ]]; then
     BASE_DIR=$ROOT/target/bench-baseline
     BASE_BIN=$BASE_DIR/shadelab-$BASE_SHORT
     if [[ ! -x $BASE_BIN ]]; then
-        echo "== building the baseline $BASE_SHORT (release) in $BASE_DIR" >&2
+        echo "== building the baseline $BASE_SHORT (release)" >&2
         mkdir -p "$BASE_DIR"
-        src=$BASE_DIR/src-$BASE_SHORT
-        if [[ ! -d $src ]]; then
+        BASE_SRC=$(mktemp -d "${TMPDIR:-/tmp}/shadelab-baseline-XXXXXX")
+        rmdir "$BASE_SRC"
+        cleanup_baseline() {
+            git -C "$ROOT" worktree remove --force "$BASE_SRC" >/dev/null 2>&1 || rm -rf "$BASE_SRC"
             git -C "$ROOT" worktree prune
-            git -C "$ROOT" worktree add --detach "$src" "$BASE_SHORT" >"$LOGDIR/baseline-worktree.log" 2>&1 ||
-                die "git worktree add failed (log: $LOGDIR/baseline-worktree.log)"
-        fi
-        # Dependencies built by this tree's release profile are reused.
-        if [[ ! -d $BASE_DIR/target/release && -d $ROOT/target/release ]]; then
-            mkdir -p "$BASE_DIR/target"
-            cp -a "$ROOT/target/release" "$BASE_DIR/target/"
-        fi
-        if ! (cd "$src" && CARGO_TARGET_DIR=$BASE_DIR/target cargo build --release --bin shadelab) \
-            >"$LOGDIR/baseline-build.log" 2>&1; then
+        }
+        trap cleanup_baseline EXIT
+        git -C "$ROOT" worktree add --detach "$BASE_SRC" "$BASE_SHORT" >"$LOGDIR/baseline-worktree.log" 2>&1 ||
+            die "git worktree add failed (log: $LOGDIR/baseline-worktree.log)"
+        if ! (cd "$BASE_SRC" && CARGO_INCREMENTAL=0 CARGO_TARGET_DIR=$ROOT/target \
+            cargo build --release --bin shadelab) >"$LOGDIR/baseline-build.log" 2>&1; then
             tail -n 30 "$LOGDIR/baseline-build.log" >&2
             die "baseline build failed (log: $LOGDIR/baseline-build.log)"
         fi
-        cp "$BASE_DIR/target/release/shadelab" "$BASE_BIN.tmp"
+        cp "$ROOT/target/release/shadelab" "$BASE_BIN.tmp"
         mv "$BASE_BIN.tmp" "$BASE_BIN"
+        cleanup_baseline
+        trap - EXIT
     fi
     echo "== baseline: $BASE_BIN" >&2
 fi
+
+echo "== building shadelab (release)" >&2
+if ! CARGO_INCREMENTAL=0 cargo build --release --bin shadelab >"$LOGDIR/shadelab-build.log" 2>&1; then
+    tail -n 30 "$LOGDIR/shadelab-build.log" >&2
+    die "shadelab build failed (log: $LOGDIR/shadelab-build.log)"
+fi
+SHADELAB=$ROOT/target/release/shadelab
+[[ -x $SHADELAB ]] || die "$SHADELAB missing after the build"
 
 SHARED=${BENCH_SHARED:-$ROOT/../shared}
 GLREF=${GLREF:-}
@@ -363,6 +365,7 @@ if has skips; then
         shadelab skips one_phong_ks0 1 phong --scene "$ONE" --ks 0
         shadelab skips one_gouraud 1 gouraud --scene "$ONE"
         shadelab skips one_gouraud_ks0 1 gouraud --scene "$ONE" --ks 0
+        shadelab skips one_exact_hit 1 exact-hit --scene "$ONE"
     done
 fi
 

@@ -14,7 +14,7 @@ pub(super) const AFTER_HELP: &str = "Examples:\n  shadelab render --shading phon
 /// `render` options.
 #[derive(Debug, Args)]
 pub struct RenderArgs {
-    /// Shading mode: flat, gouraud, phong, exact or reference
+    /// Shading mode: flat, gouraud, phong, exact, exact-hit or reference
     #[arg(long, default_value = "phong", value_parser = parse_shading)]
     pub shading: Shading,
     /// Output PNG file
@@ -23,6 +23,9 @@ pub struct RenderArgs {
     /// Worker threads (0 = one per core); the image does not depend on it
     #[arg(long, default_value_t = 0)]
     pub threads: usize,
+    /// No progress bar (it is drawn only on a terminal anyway)
+    #[arg(long)]
+    pub quiet: bool,
     #[command(flatten)]
     pub scene: SceneArgs,
 }
@@ -32,7 +35,7 @@ pub(super) fn run(a: RenderArgs) -> Result<()> {
     let built = a.scene.build()?;
     let opts = options(&built, a.shading, a.threads);
     // A bar on a terminal: a large reference takes seconds.
-    let bar = progress_bar(false, "render");
+    let bar = progress_bar(a.quiet, "render");
     let mut image = Image::new(0, 0);
     Renderer::new().render_with_progress(&built.scene, &opts, &mut image, &|done, total| {
         bar.set_length(total as u64);

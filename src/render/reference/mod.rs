@@ -23,7 +23,10 @@ use super::RenderOptions;
 use crate::error::{Error, Result};
 use crate::geometry::Surface;
 use crate::scene::Scene;
+use crate::shade::equation::shade_any;
+use crate::shade::lanes::{Real, V3};
 use crate::shade::{Lighting, SurfaceParams};
+use crate::simd::Build;
 
 /// A reported progress: `(done, total)` in units of work (rows of tiles).
 pub(crate) type Progress<'a> = &'a (dyn Fn(usize, usize) + Sync);
@@ -145,6 +148,30 @@ impl RayCaster {
     }
 }
 
+/// The colour of a sample's hit (one lane or eight): the true hit point
+/// `point` and the true unit normal `normal` of the surface there, in
+/// world space, seen along `view`, the world direction of the sample's ray
+/// from the eye (not unit length), for an object of material `params`.
+///
+/// Every path of the reference (the frame's packets and the plain
+/// per-sample loop its tests compare with) turns a hit into a colour here
+/// and only here, so that a term which follows the ray further (a mirror
+/// bounce along the reflection of `view` about `normal`) is added in one
+/// place.
+#[inline(always)]
+pub(crate) fn shade_hit<R: Real>(
+    params: &SurfaceParams,
+    lighting: &Lighting,
+    point: V3<R>,
+    normal: V3<R>,
+    view: V3<R>,
+) -> V3<R> {
+    // The local-viewer equation takes its view vector from the eye and the
+    // point; `view` is for terms that follow the ray.
+    let _ = view;
+    shade_any::<R>(params, lighting, point, normal)
+}
+
 /// Renders the reference image into `rgba` and, if asked, marks in
 /// `coverage` the pixels that any of their samples hit. `progress` hears
 /// `(done, total)` as rows of tiles finish, in order, from the threads
@@ -157,27 +184,6 @@ pub(crate) fn draw(
     coverage: Option<&mut [bool]>,
     progress: Option<Progress<'_>>,
 ) -> Result<()> {
-    draw_with(
-        scene,
-        opts,
-        workers,
-        rgba,
-        coverage,
-        progress,
-        packet::Build::best(),
-    )
-}
-
-/// [`draw`] in a given build of the packet loops.
-fn draw_with(
-    scene: &Scene,
-    opts: &RenderOptions,
-    workers: &Workers,
-    rgba: &mut [u8],
-    coverage: Option<&mut [bool]>,
-    progress: Option<Progress<'_>>,
-    build: packet::Build,
-) -> Result<()> {
     let caster = RayCaster::new(scene, opts.width, opts.height)?;
     let lighting = Lighting::new(scene);
     let bg = scene.background.clamp(Vec3::ZERO, Vec3::ONE).as_dvec3();
@@ -186,7 +192,7 @@ fn draw_with(
         &lighting,
         opts.reference_samples.max(1) as usize,
         bg,
-        build,
+        Build::detect(),
     );
     let w = opts.width as usize;
     let band_px = packet::TILE * w;

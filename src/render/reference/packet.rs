@@ -6,60 +6,22 @@
 //! direction, the intersection, the normal, the shading, the sum over the
 //! pixel's samples in row order), only for eight samples at a time, so a
 //! pixel's bits do not depend on the path (the tests compare them). The
-//! loops are plain Rust over eight-lane arrays, compiled once as they are
-//! and once with AVX2 where the CPU has it; no fused multiply-adds in
-//! either, so both give the same bits.
+//! loops are plain Rust over eight-lane arrays, compiled in each of the
+//! [`builds!`] (plain, AVX2, AVX-512); no fused multiply-adds in any, so
+//! all give the same bits.
 
 use glam::DVec3;
 
 use super::bounds::Bounds;
-use super::RayCaster;
+use super::{shade_hit, RayCaster};
 use crate::geometry::{Vec3Lanes, D8, LANES, M8};
-use crate::shade::equation::shade_any;
 use crate::shade::lanes::{F8, V3};
 use crate::shade::{encode_srgb8, Lighting};
+use crate::simd::{builds, Build};
 
 /// The side of a tile, in pixels: the unit of the bounds test, and the
 /// height of a band of work.
 pub(super) const TILE: usize = 8;
-
-/// Which build of the loops runs.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub(super) enum Build {
-    /// Plain Rust, for any CPU.
-    Portable,
-    /// x86-64 with AVX2.
-    #[cfg(target_arch = "x86_64")]
-    Avx2,
-    /// x86-64 with AVX-512 (F, VL, BW, DQ) as well: a packet's `f64`s in
-    /// one register.
-    #[cfg(target_arch = "x86_64")]
-    Avx512,
-}
-
-impl Build {
-    /// The widest build the CPU runs.
-    pub(super) fn best() -> Build {
-        *Build::available().last().unwrap_or(&Build::Portable)
-    }
-
-    /// Every build the CPU runs, from plain to widest.
-    pub(super) fn available() -> Vec<Build> {
-        #[allow(unused_mut)]
-        let mut out = vec![Build::Portable];
-        #[cfg(target_arch = "x86_64")]
-        {
-            use std::arch::is_x86_feature_detected as has;
-            if has!("avx2") {
-                out.push(Build::Avx2);
-                if has!("avx512f") && has!("avx512vl") && has!("avx512bw") && has!("avx512dq") {
-                    out.push(Build::Avx512);
-                }
-            }
-        }
-        out
-    }
-}
 
 /// A frame's rays and shading, prepared once and shared by its bands.
 pub(super) struct Frame<'a> {
@@ -143,39 +105,7 @@ impl<'a> Frame<'a> {
         covered: Option<&mut [bool]>,
         candidates: &mut Vec<usize>,
     ) {
-        match self.build {
-            Build::Portable => self.band_body(y0, rgba, covered, candidates),
-            #[cfg(target_arch = "x86_64")]
-            // SAFETY: `Build::Avx2` is only chosen where the CPU has AVX2.
-            Build::Avx2 => unsafe { self.band_avx2(y0, rgba, covered, candidates) },
-            #[cfg(target_arch = "x86_64")]
-            // SAFETY: as above, AVX-512.
-            Build::Avx512 => unsafe { self.band_avx512(y0, rgba, covered, candidates) },
-        }
-    }
-
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2,avx512f,avx512vl,avx512bw,avx512dq")]
-    unsafe fn band_avx512(
-        &self,
-        y0: usize,
-        rgba: &mut [u8],
-        covered: Option<&mut [bool]>,
-        candidates: &mut Vec<usize>,
-    ) {
-        self.band_body(y0, rgba, covered, candidates)
-    }
-
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
-    unsafe fn band_avx2(
-        &self,
-        y0: usize,
-        rgba: &mut [u8],
-        covered: Option<&mut [bool]>,
-        candidates: &mut Vec<usize>,
-    ) {
-        self.band_body(y0, rgba, covered, candidates)
+        band_in(self.build, self, y0, rgba, covered, candidates)
     }
 
     #[inline(always)]
@@ -305,11 +235,12 @@ impl<'a> Frame<'a> {
                 }
                 .to_f32())
             };
-            let c = shade_any::<F8>(
+            let c = shade_hit::<F8>(
                 &t.params,
                 self.lighting,
                 V3::new(f8(point.x), f8(point.y), f8(point.z)),
                 V3::new(f8(normal.x), f8(normal.y), f8(normal.z)),
+                V3::new(f8(dir.x), f8(dir.y), f8(dir.z)),
             );
             let wide = |a: F8| D8(a.0.map(|x| x as f64));
             let c = Vec3Lanes {
@@ -320,5 +251,19 @@ impl<'a> Frame<'a> {
             colour = Vec3Lanes::select(mine, &c, &colour);
         }
         (colour, hits)
+    }
+}
+
+builds! {
+    /// [`Frame::band`] in the given build.
+    fn band_in [] [] (_simd)
+    (
+        frame: &Frame<'_>,
+        y0: usize,
+        rgba: &mut [u8],
+        covered: Option<&mut [bool]>,
+        candidates: &mut Vec<usize>,
+    ) {
+        frame.band_body(y0, rgba, covered, candidates)
     }
 }

@@ -8,12 +8,13 @@ use std::path::Path;
 use glam::{DQuat, DVec3, Vec3};
 use proptest::prelude::*;
 
-use super::packet::Build;
 use super::*;
 use crate::geometry::{plane, torus, uv_sphere, Mesh};
 use crate::scene::file::SceneFile;
 use crate::scene::{Camera, Light, Material, Object, SpecularModel};
-use crate::shade::{encode_srgb8, shade};
+use crate::shade::encode_srgb8;
+use crate::shade::lanes::V3;
+use crate::simd::{with_isa, Isa};
 
 /// The plain reference: every sample cast and shaded on its own.
 fn plain(scene: &Scene, w: u32, h: u32, n: usize) -> (Vec<u8>, Vec<bool>) {
@@ -34,8 +35,17 @@ fn plain(scene: &Scene, w: u32, h: u32, n: usize) -> (Vec<u8>, Vec<bool>) {
                         Some(hit) => {
                             any = true;
                             let params = &caster.targets[hit.object].params;
-                            shade(params, &lighting, hit.point.as_vec3(), hit.normal.as_vec3())
-                                .as_dvec3()
+                            let v3 = |v: DVec3| V3::<f32>::from_vec3(v.as_vec3());
+                            let d = caster.direction(fx, fy);
+                            shade_hit::<f32>(
+                                params,
+                                &lighting,
+                                v3(hit.point),
+                                v3(hit.normal),
+                                v3(d),
+                            )
+                            .vec3()
+                            .as_dvec3()
                         }
                         None => bg,
                     };
@@ -50,14 +60,7 @@ fn plain(scene: &Scene, w: u32, h: u32, n: usize) -> (Vec<u8>, Vec<bool>) {
 }
 
 /// The frame's path, in a given build and thread count.
-fn fast(
-    scene: &Scene,
-    w: u32,
-    h: u32,
-    n: usize,
-    build: Build,
-    threads: usize,
-) -> (Vec<u8>, Vec<bool>) {
+fn fast(scene: &Scene, w: u32, h: u32, n: usize, isa: Isa, threads: usize) -> (Vec<u8>, Vec<bool>) {
     let opts = RenderOptions {
         reference_samples: n as u32,
         threads,
@@ -67,15 +70,9 @@ fn fast(
     workers.ensure(threads);
     let mut rgba = vec![0; 4 * (w * h) as usize];
     let mut covered = vec![false; (w * h) as usize];
-    draw_with(
-        scene,
-        &opts,
-        &workers,
-        &mut rgba,
-        Some(&mut covered),
-        None,
-        build,
-    )
+    with_isa(isa, || {
+        draw(scene, &opts, &workers, &mut rgba, Some(&mut covered), None)
+    })
     .unwrap();
     (rgba, covered)
 }
@@ -84,7 +81,8 @@ fn fast(
 /// returns how many pixels are covered.
 fn check(scene: &Scene, w: u32, h: u32, n: usize) -> usize {
     let (want, want_cov) = plain(scene, w, h, n);
-    for build in Build::available() {
+    let builds = [Isa::Portable, Isa::Avx2, Isa::Avx512];
+    for build in builds.into_iter().filter(|&b| b <= Isa::cpu()) {
         for threads in [1, 2] {
             let (got, cov) = fast(scene, w, h, n, build, threads);
             let bad: Vec<usize> = (0..want.len() / 4)
