@@ -3,14 +3,20 @@
 # in one run, interleaved, on the same machine.
 #
 # usage: scripts/bench.sh [--quick] [--repeats R] [--frames N] [--warmup N]
-#                         [--only main,tris,res,skips] [--no-peers]
+#                         [--only main,tris,res,skips,reference] [--no-peers]
+#                         [--baseline COMMIT] [--ref-frames N] [--ref-warmup N]
 #                         [--out FILE.md] [--results FILE.jsonl] [--scratch DIR]
 #
 #   --quick        smoke test: 1 repeat, 5 frames, 1 warm-up frame
 #   --repeats R    runs of every configuration, interleaved A B C A B C … [3]
 #   --frames N     timed frames per run [20];  --warmup N  untimed frames [3]
-#   --only LIST    sections to run (comma-separated) [main,tris,res,skips]
+#   --only LIST    sections to run (comma-separated) [main,tris,res,skips,reference]
 #   --no-peers     shadelab only, even if ../shared/tools exists
+#   --baseline C   also build commit C (in a temporary git worktree, with
+#                  this tree's target dir, binary kept in target/bench-baseline/)
+#                  and time it in the reference section, interleaved with
+#                  this tree: the speed-up is measured side by side in one run
+#   --ref-frames N timed frames per reference run [5]; --ref-warmup N [1]
 #   --out FILE     also write the markdown tables to FILE
 #   --results FILE raw JSON lines [target/bench/results-DATE.jsonl]
 #   --scratch DIR  peer builds, OBJs, scene files [target/bench-scratch]
@@ -28,6 +34,9 @@
 #   skips  shadelab, 1 thread, 1920x1080 sphere:256x128: one sphere vs ten
 #          overlapping spheres back-to-front / front-to-back, ks 0 vs 0.5,
 #          gouraud vs phong, exact-hit vs phong.
+#   reference  `shadelab bench --shading reference` at 512x512, 4x4 samples,
+#          the default sphere:16x8 and torus:48x24, 1 and 2 threads; with
+#          --baseline, the baseline commit's binary beside each run.
 # Each table cell is the median over the repeats of each run's median frame.
 set -euo pipefail
 
@@ -37,8 +46,11 @@ cd "$ROOT"
 REPEATS=3
 FRAMES=20
 WARMUP=3
-ONLY=main,tris,res,skips
+ONLY=main,tris,res,skips,reference
 PEERS=1
+BASELINE=
+REF_FRAMES=5
+REF_WARMUP=1
 OUT=
 RESULTS=
 SCRATCH=$ROOT/target/bench-scratch
@@ -59,6 +71,9 @@ while [[ $# -gt 0 ]]; do
     --warmup) need_arg "$@"; WARMUP=$2; shift 2 ;;
     --only) need_arg "$@"; ONLY=$2; shift 2 ;;
     --no-peers) PEERS=0; shift ;;
+    --baseline) need_arg "$@"; BASELINE=$2; shift 2 ;;
+    --ref-frames) need_arg "$@"; REF_FRAMES=$2; shift 2 ;;
+    --ref-warmup) need_arg "$@"; REF_WARMUP=$2; shift 2 ;;
     --out) need_arg "$@"; OUT=$2; shift 2 ;;
     --results) need_arg "$@"; RESULTS=$2; shift 2 ;;
     --scratch) need_arg "$@"; SCRATCH=$2; shift 2 ;;
@@ -69,19 +84,21 @@ while [[ $# -gt 0 ]]; do
     *) die "unknown option $1 (see --help)" ;;
     esac
 done
-for v in REPEATS FRAMES; do
+for v in REPEATS FRAMES REF_FRAMES; do
     [[ ${!v} =~ ^[1-9][0-9]*$ ]] || die "${v,,} must be a positive integer"
 done
 [[ $WARMUP =~ ^[0-9]+$ ]] || die "warmup must be a non-negative integer"
+[[ $REF_WARMUP =~ ^[0-9]+$ ]] || die "ref-warmup must be a non-negative integer"
 [[ $WARMUP -ge 1 ]] || echo "bench.sh: note: --warmup 0 times llvmpipe's shader JIT" >&2
 has() { [[ ,$ONLY, == *,$1,* ]]; }
 for s in ${ONLY//,/ }; do
-    case $s in main | tris | res | skips) ;; *) die "unknown section $s" ;; esac
+    case $s in main | tris | res | skips | reference) ;; *) die "unknown section $s" ;; esac
 done
+[[ -z $BASELINE ]] || has reference || die "--baseline times the reference section: add it to --only"
 
 # Only the main table and the curves use the peers.
 has main || has tris || has res || PEERS=0
-for tool in cargo python3 timeout; do
+for tool in cargo git python3 timeout; do
     command -v "$tool" >/dev/null || die "$tool not found"
 done
 
@@ -94,8 +111,45 @@ mkdir -p "$LOGDIR"
 T0=$SECONDS
 
 # ---------------------------------------------------------------- builds
+# The baseline commit first: checked out in a temporary git worktree and
+# built in this tree's target dir (the dependencies are shared, only the
+# crate compiles; no second target dir), its binary kept as
+# target/bench-baseline/shadelab-SHORT for later runs. This tree's build
+# comes after, so target/release/shadelab is this tree's.
+BASE_BIN=
+BASE_SHORT=
+if [[ -n $BASELINE ]]; then
+    BASE_SHORT=$(git -C "$ROOT" rev-parse --short "$BASELINE^{commit}" 2>/dev/null) ||
+        die "--baseline $BASELINE is not a commit of this repository"
+    BASE_DIR=$ROOT/target/bench-baseline
+    BASE_BIN=$BASE_DIR/shadelab-$BASE_SHORT
+    if [[ ! -x $BASE_BIN ]]; then
+        echo "== building the baseline $BASE_SHORT (release)" >&2
+        mkdir -p "$BASE_DIR"
+        BASE_SRC=$(mktemp -d "${TMPDIR:-/tmp}/shadelab-baseline-XXXXXX")
+        rmdir "$BASE_SRC"
+        cleanup_baseline() {
+            git -C "$ROOT" worktree remove --force "$BASE_SRC" >/dev/null 2>&1 || rm -rf "$BASE_SRC"
+            git -C "$ROOT" worktree prune
+        }
+        trap cleanup_baseline EXIT
+        git -C "$ROOT" worktree add --detach "$BASE_SRC" "$BASE_SHORT" >"$LOGDIR/baseline-worktree.log" 2>&1 ||
+            die "git worktree add failed (log: $LOGDIR/baseline-worktree.log)"
+        if ! (cd "$BASE_SRC" && CARGO_INCREMENTAL=0 CARGO_TARGET_DIR=$ROOT/target \
+            cargo build --release --bin shadelab) >"$LOGDIR/baseline-build.log" 2>&1; then
+            tail -n 30 "$LOGDIR/baseline-build.log" >&2
+            die "baseline build failed (log: $LOGDIR/baseline-build.log)"
+        fi
+        cp "$ROOT/target/release/shadelab" "$BASE_BIN.tmp"
+        mv "$BASE_BIN.tmp" "$BASE_BIN"
+        cleanup_baseline
+        trap - EXIT
+    fi
+    echo "== baseline: $BASE_BIN" >&2
+fi
+
 echo "== building shadelab (release)" >&2
-if ! cargo build --release --bin shadelab >"$LOGDIR/shadelab-build.log" 2>&1; then
+if ! CARGO_INCREMENTAL=0 cargo build --release --bin shadelab >"$LOGDIR/shadelab-build.log" 2>&1; then
     tail -n 30 "$LOGDIR/shadelab-build.log" >&2
     die "shadelab build failed (log: $LOGDIR/shadelab-build.log)"
 fi
@@ -240,6 +294,9 @@ euc() { # section case threads mode args...
     echo "commit $(git -C "$ROOT" rev-parse --short HEAD 2>/dev/null || echo '?')$(git -C "$ROOT" diff --quiet 2>/dev/null || echo ' (dirty)'), $(rustc --version)"
     echo "cpu: $(sed -n 's/^model name[[:space:]]*: //p' /proc/cpuinfo | head -n 1), $(nproc) logical cpus"
     echo "repeats $REPEATS, frames $FRAMES, warm-up $WARMUP; llvmpipe: ${GLREF:-none}; euc: ${EUCREF:-none}"
+    if has reference; then
+        echo "reference: frames $REF_FRAMES, warm-up $REF_WARMUP; baseline: ${BASE_SHORT:-none}"
+    fi
 } >"$SCRATCH/header.txt"
 
 # ---------------------------------------------------------------- main table
@@ -309,6 +366,26 @@ if has skips; then
         shadelab skips one_gouraud 1 gouraud --scene "$ONE"
         shadelab skips one_gouraud_ks0 1 gouraud --scene "$ONE" --ks 0
         shadelab skips one_exact_hit 1 exact-hit --scene "$ONE"
+    done
+fi
+
+# ---------------------------------------------------------------- reference
+if has reference; then
+    echo "== reference (512x512, 4x4 samples${BASE_SHORT:+, baseline $BASE_SHORT interleaved})" >&2
+    RF=(bench --frames "$REF_FRAMES" --warmup "$REF_WARMUP" --shading reference)
+    for rep in $(seq 1 "$REPEATS"); do
+        for c in sphere torus; do
+            case $c in
+            sphere) MESH=(--mesh sphere:16x8) ;;
+            torus) MESH=(--mesh torus:48x24) ;;
+            esac
+            for t in 1 2; do
+                run reference "$c" shadelab "$t" "$rep" "$SHADELAB" "${RF[@]}" --threads "$t" "${MESH[@]}"
+                if [[ -n $BASE_BIN ]]; then
+                    run reference "$c" baseline "$t" "$rep" "$BASE_BIN" "${RF[@]}" --threads "$t" "${MESH[@]}"
+                fi
+            done
+        done
     done
 fi
 
