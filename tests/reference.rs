@@ -711,13 +711,11 @@ fn extreme_coordinates_give_finite_answers_or_none() {
     assert!((t * 1e-300 - 1.75).abs() < 1e-12, "t = {t}");
 }
 
-/// The torus, the sphere and the plane scaled by 1e20 and 1e-10 with their
+/// The torus, the sphere and the plane scaled by 1e15 and 1e-10 with their
 /// camera (and light direction unchanged): the reference image is the
 /// unscaled one, to a level, with nothing lost along the silhouettes.
-/// Diffuse only: the specular term's `normalize(eye − p)` is in f32, where
-/// |eye − p|² overflows at these distances (a matter of the shading
-/// equation, not of the ray cast; 1e-20 the camera refuses as eye =
-/// target).
+/// (Scenes beyond `scene::MAX_COORDINATE` = 1e18, or with a near plane
+/// below `scene::MIN_NEAR`, are refused: tests/numerics.rs.)
 #[test]
 fn scaled_scenes_render_like_unscaled_ones() {
     for mesh in ["torus:48x24", "sphere:16x8", "plane"] {
@@ -743,7 +741,7 @@ fn scaled_scenes_render_like_unscaled_ones() {
         let base = render_at(1.0);
         let covered = base.as_rgba().chunks(4).filter(|p| p[0] > 0).count();
         assert!(covered > 500, "{mesh}: {covered} pixels");
-        for k in [1e20, 1e-10] {
+        for k in [1e15, 1e-10] {
             let img = render_at(k);
             let worst = base
                 .as_rgba()

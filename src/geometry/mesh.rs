@@ -116,12 +116,20 @@ impl Mesh {
         );
         // In f64: `lo + hi`, and distances across a mesh spanning ±3e38,
         // overflow f32.
-        let centre = (lo.as_dvec3() + hi.as_dvec3()) * 0.5;
+        // The distances are from the centre as stored (rounded to f32),
+        // and the slack is relative, so the sphere holds every vertex at
+        // any scale (an absolute 1e-6 was most of the radius of a mesh of
+        // size 1e-7, and 1e24 once scaled up by 1e30).
+        let centre = ((lo.as_dvec3() + hi.as_dvec3()) * 0.5).as_vec3().as_dvec3();
         let exact = positions
             .iter()
             .map(|p| p.as_dvec3().distance(centre))
             .fold(0.0f64, f64::max);
-        let radius = (exact * (1.0 + 1e-5) + 1e-6) as f32;
+        let mut radius = (exact * (1.0 + 1e-5)) as f32;
+        if (radius as f64) < exact {
+            // Subnormal: the cast lost the slack.
+            radius = f32::from_bits(radius.to_bits() + 1);
+        }
         if !radius.is_finite() {
             return Err(Error::Mesh(format!(
                 "{name}: the coordinates span more than f32 can measure (bounding radius {exact:.3e})"

@@ -55,7 +55,8 @@ pub fn face_normal(a: Vec3, b: Vec3, c: Vec3) -> Option<Vec3> {
 /// UV seam or a pole ring gets the same smooth normal on both sides (the
 /// mesh keeps its vertices; only the sums are shared).
 ///
-/// Where the weighted sum cancels to (nearly) zero, or a vertex has no
+/// Where the weighted sum cancels (its length is below 10⁻⁶ of the sum of
+/// its weights, a test independent of the mesh's scale), or a vertex has no
 /// non-degenerate incident face, the fallback is the normal of the largest
 /// incident face, and failing that `+z`. The result is never NaN.
 pub(crate) fn estimate_vertex_normals(
@@ -73,6 +74,9 @@ pub(crate) fn estimate_vertex_normals(
         })
         .collect();
     let mut sums = vec![DVec3::ZERO; slot_of.len()];
+    // The sum of the weights per slot: what the sum's length would be
+    // without any cancellation.
+    let mut weights = vec![0.0f64; slot_of.len()];
     // Largest incident face per slot, for the fallback.
     let mut largest = vec![(0.0f64, DVec3::ZERO); slot_of.len()];
     for tri in triangles {
@@ -96,6 +100,7 @@ pub(crate) fn estimate_vertex_normals(
                 }
             };
             sums[slot] += w * unit;
+            weights[slot] += w;
             if len > largest[slot].0 {
                 largest[slot] = (len, unit);
             }
@@ -110,9 +115,11 @@ pub(crate) fn estimate_vertex_normals(
             } else {
                 DVec3::Z
             };
-            // A sum much shorter than one face's unit normal has cancelled:
-            // its direction is noise.
-            if sum.length() > 1e-6 {
+            // A sum much shorter than its weights has cancelled: its
+            // direction is noise. Relative, so that area weights (which
+            // scale with the mesh's size squared) are judged alike at any
+            // scale.
+            if sum.length() > 1e-6 * weights[s] {
                 sum.normalize().as_vec3()
             } else {
                 fallback.as_vec3()

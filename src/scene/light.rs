@@ -41,7 +41,8 @@ impl Light {
         }
     }
 
-    /// Checks finiteness, a non-zero direction and a non-negative colour.
+    /// Checks finiteness, a direction that can be normalized and a
+    /// non-negative colour.
     pub fn validate(&self) -> Result<()> {
         let c = self.color();
         if !c.is_finite() || c.min_element() < 0.0 {
@@ -52,10 +53,13 @@ impl Light {
         }
         match *self {
             Light::Directional { direction, .. } => {
-                if !direction.is_finite() || direction.length() == 0.0 {
+                // The equation uses it normalized (in f64): a direction
+                // whose length overflows or underflows there would be a
+                // light that silently does nothing.
+                if direction.try_normalize().is_none() {
                     return Err(Error::value(
                         "light direction",
-                        "must be finite and non-zero",
+                        "must be finite and non-zero, of a length between 1e-150 and 1e150",
                     ));
                 }
             }

@@ -13,12 +13,12 @@ use std::sync::Arc;
 
 use glam::{DAffine3, DMat3, Vec3};
 
-pub use camera::Camera;
+pub use camera::{Camera, MAX_COORDINATE, MIN_NEAR};
 pub use light::Light;
 pub use material::{Material, SpecularModel};
-pub use transform::{normal_matrix, transform_normal};
+pub use transform::{normal_matrix, transform_normal, MAX_CONDITION};
 
-use crate::error::{Error, Result};
+use crate::error::{clip, Error, Result};
 use crate::geometry::Mesh;
 
 /// A mesh placed in the world with a material.
@@ -107,22 +107,102 @@ impl Scene {
     }
 
     /// Checks every value a renderer relies on: the camera, finite light
-    /// and material values, invertible model matrices.
+    /// and material values, invertible model matrices, the counts of
+    /// [`MAX_OBJECTS`](file::MAX_OBJECTS), [`MAX_LIGHTS`](file::MAX_LIGHTS),
+    /// [`MAX_TRIANGLES`](crate::geometry::MAX_TRIANGLES) and
+    /// [`MAX_VERTICES`](crate::geometry::MAX_VERTICES) (over all objects,
+    /// as [`file::SceneFile::build`] counts them), and the range of
+    /// [`MAX_COORDINATE`] for the eye, point lights and every object's
+    /// world bounds. Errors about an object or a light name it by its index
+    /// (and an object by its mesh).
     pub fn validate(&self) -> Result<()> {
+        use crate::geometry::{MAX_TRIANGLES, MAX_VERTICES};
+        use file::{MAX_LIGHTS, MAX_OBJECTS};
+        if self.objects.len() > MAX_OBJECTS {
+            let n = self.objects.len() as u64;
+            return Err(Error::limit("scene", "objects", n, MAX_OBJECTS as u64));
+        }
+        if self.lights.len() > MAX_LIGHTS {
+            let n = self.lights.len() as u64;
+            return Err(Error::limit("scene", "lights", n, MAX_LIGHTS as u64));
+        }
+        let (triangles, vertices) = self.objects.iter().fold((0u64, 0u64), |(t, v), o| {
+            (
+                t.saturating_add(o.mesh.triangles().len() as u64),
+                v.saturating_add(o.mesh.positions().len() as u64),
+            )
+        });
+        if triangles > MAX_TRIANGLES {
+            let what = "triangles in all objects";
+            return Err(Error::limit("scene", what, triangles, MAX_TRIANGLES));
+        }
+        if vertices > MAX_VERTICES {
+            let what = "vertices in all objects";
+            return Err(Error::limit("scene", what, vertices, MAX_VERTICES));
+        }
         self.camera.validate()?;
-        for l in &self.lights {
-            l.validate()?;
+        for (i, l) in self.lights.iter().enumerate() {
+            let whose = format!("light {i}");
+            l.validate().map_err(|e| of(e, &whose))?;
+            if let Light::Point { position, .. } = l {
+                check_reach(position.abs().max_element(), &whose)?;
+            }
         }
         if !self.background.is_finite() {
             return Err(Error::value("background", "must be finite"));
         }
-        for o in &self.objects {
-            o.material.validate()?;
+        for (i, o) in self.objects.iter().enumerate() {
+            let whose = format!("object {i} (`{}`)", clip(o.mesh.name()));
+            o.material.validate().map_err(|e| of(e, &whose))?;
             if !o.model.is_finite() {
-                return Err(Error::value("model transform", "must be finite"));
+                return Err(of(
+                    Error::value("model transform", "must be finite"),
+                    &whose,
+                ));
             }
-            o.normal_matrix()?;
+            o.normal_matrix().map_err(|e| of(e, &whose))?;
+            check_reach(o.world_reach(), &whose)?;
         }
         Ok(())
+    }
+}
+
+impl Object {
+    /// The largest coordinate magnitude of the object's world bounding
+    /// box: its mesh's bounding sphere through the model transform, whose
+    /// extent along world axis `k` is the radius times the length of row
+    /// `k` of the linear part (exact for the sphere).
+    fn world_reach(&self) -> f64 {
+        let (c, r) = self.mesh.bounding_sphere();
+        let centre = self.model.transform_point3(c.as_dvec3());
+        let a = self.model.matrix3;
+        (0..3)
+            .map(|k| centre[k].abs() + r as f64 * a.row(k).length())
+            .fold(0.0, f64::max)
+    }
+}
+
+/// Refuses a point or object reaching beyond [`MAX_COORDINATE`].
+fn check_reach(reach: f64, whose: &str) -> Result<()> {
+    if reach > MAX_COORDINATE {
+        return Err(Error::value(
+            format!("position of {whose}"),
+            format!(
+                "it reaches {reach:.3e} from the origin, beyond the limit of {MAX_COORDINATE:e} \
+                 (the f32 shading equation squares distances; scale the scene down)"
+            ),
+        ));
+    }
+    Ok(())
+}
+
+/// A value error about one object or light, naming it.
+fn of(e: Error, whose: &str) -> Error {
+    match e {
+        Error::Value { what, reason } => Error::Value {
+            what: format!("{what} of {whose}"),
+            reason,
+        },
+        e => e,
     }
 }
