@@ -707,10 +707,10 @@ fn glossy_scene(k: f64) -> Scene {
 /// Scaled by a power of two, every rounding scales exactly: the images of
 /// every mode are the unscaled scene's, bit for bit, from 2⁻⁵⁶ (a near
 /// plane of 1.4e-18, just above `MIN_NEAR`) to 2⁵⁵ (the eye at 1e17).
-/// Flat only from 2⁻²⁰ to 2²⁰: its face normal squares the cross product
-/// of two edges in f32, which overflows for edges beyond about 4e9 and
-/// underflows below about 3e-10 (a known bug of the frame's
-/// `face_normal`, tests/pending/known_bugs.rs).
+/// (Flat's face normal, the normalized cross product of two edges in f32,
+/// once squared its length unscaled, which overflows for edges beyond
+/// about 4e9 and underflows below about 3e-10: flat images changed
+/// completely beyond 2^±32.)
 #[test]
 fn scenes_scaled_by_powers_of_two_render_bit_for_bit_alike() {
     let base = glossy_scene(1.0);
@@ -718,12 +718,7 @@ fn scenes_scaled_by_powers_of_two_render_bit_for_bit_alike() {
         let want = render(&base, &opts(96, 72, mode)).unwrap();
         let lit = want.as_rgba().chunks(4).filter(|p| p[0] > 0).count();
         assert!(lit > 1500, "{mode}: {lit}");
-        let exponents: &[i32] = if mode == Shading::Flat {
-            &[-20, -1, 1, 20]
-        } else {
-            &[-56, -30, -1, 1, 30, 55]
-        };
-        for &e in exponents {
+        for e in [-56, -40, -30, -1, 1, 30, 40, 55] {
             let k = 2f64.powi(e);
             let got = render(&glossy_scene(k), &opts(96, 72, mode)).unwrap();
             let differ = want
@@ -737,9 +732,50 @@ fn scenes_scaled_by_powers_of_two_render_bit_for_bit_alike() {
     }
 }
 
+/// Flat mode's face normal is the normalized cross product of two edges
+/// in `f32`, and normalizing squares its length, which overflowed for
+/// edges beyond about 4e9 and underflowed below about 3e-10 (the normal
+/// fell back to +z). The frame now scales the edges by a power of two
+/// first: flat images of a sphere and a cube scaled by 2^±34 .. 2^±56 are
+/// the unscaled ones bit for bit.
+#[test]
+fn flat_normals_do_not_depend_on_the_scale() {
+    let scene = |k: f64| {
+        let mut s = Scene::with_object(Object::new(uv_sphere(24, 12).unwrap()).with_trs(
+            DVec3::ZERO,
+            DQuat::from_rotation_x(0.3),
+            DVec3::splat(k),
+        ));
+        s.objects.push(Object::new(cube().unwrap()).with_trs(
+            DVec3::new(0.8, -0.5, 0.3) * k,
+            DQuat::from_rotation_y(0.5),
+            DVec3::splat(0.3 * k),
+        ));
+        s.camera = Camera {
+            eye: DVec3::new(0.4, 0.5, 2.8) * k,
+            near: 0.1 * k,
+            far: 100.0 * k,
+            ..Camera::default()
+        };
+        s
+    };
+    let o = RenderOptions::new(64, 64, Shading::Flat);
+    let want = render(&scene(1.0), &o).unwrap();
+    for e in [-56, -40, -34, 34, 40, 55] {
+        let got = render(&scene(2f64.powi(e)), &o).unwrap();
+        let differ = want
+            .as_rgba()
+            .iter()
+            .zip(got.as_rgba())
+            .filter(|(a, b)| a != b)
+            .count();
+        assert_eq!(differ, 0, "flat at 2^{e}: {differ} bytes differ");
+    }
+}
+
 /// Scaled by 10^±15 (not exact), the images are the unscaled ones up to
 /// rounding: two levels where both cover a pixel, and coverage differing
-/// on a few silhouette pixels at most (flat: 10^±6, see above).
+/// on a few silhouette pixels at most.
 #[test]
 fn scenes_scaled_by_1e15_and_1e_minus_15_render_alike() {
     let base = glossy_scene(1.0);
@@ -747,12 +783,7 @@ fn scenes_scaled_by_1e15_and_1e_minus_15_render_alike() {
         let o = opts(96, 72, mode);
         let want = render(&base, &o).unwrap();
         let want_cov = coverage(&base, &o);
-        let factors: &[f64] = if mode == Shading::Flat {
-            &[1e6, 1e-6]
-        } else {
-            &[1e15, 1e-15, 3e-17]
-        };
-        for &k in factors {
+        for k in [1e15, 1e-15, 3e-17] {
             let scene = glossy_scene(k);
             let got = render(&scene, &o).unwrap();
             let got_cov = coverage(&scene, &o);

@@ -9,8 +9,10 @@ mod cases;
 
 use std::cell::RefCell;
 
+use glam::{DVec3, Vec3};
 use proptest::prelude::*;
-use shadelab::{Image, RenderOptions, Renderer, Scene, Shading};
+use shadelab::geometry::{icosphere, torus};
+use shadelab::{Image, Light, Material, Object, RenderOptions, Renderer, Scene, Shading, Skips};
 
 /// `default` cases, or `PROPTEST_CASES` when it is set (for a long run).
 fn config(default: u32) -> ProptestConfig {
@@ -62,6 +64,10 @@ fn fixed_seeds_keep_every_invariant_and_reach_every_kind() {
     }
     assert!(total.refused >= 10, "{} refused", total.refused);
     assert!(total.frames >= 1000, "{} frames", total.frames);
+    // Every build narrower than the CPU's widest is forced and compared.
+    if shadelab::simd::Isa::cpu() > shadelab::simd::Isa::Portable {
+        assert!(total.builds_compared >= 300, "{}", total.builds_compared);
+    }
 }
 
 /// Reference frames for one scene: fresh renderer, one thread.
@@ -128,19 +134,19 @@ fn threads_with_their_own_renderers_over_one_shared_scene() {
 fn one_renderer_across_scenes_sizes_and_thread_counts() {
     let mut picked = Vec::new();
     let mut seen = [false; 5];
+    // A frame with deferred shading off among them: it once left the
+    // scratch's depth keys set for the next (deferred) frame.
+    let mut forward = false;
     for seed in 0.. {
         let c = cases::case(seed);
         let k = c.kind.index();
-        // Not with deferred shading off, after which the next frame on the
-        // same renderer is wrong (a known bug: tests/pending/known_bugs.rs).
-        if !c.opts.skips.deferred_shading {
-            continue;
-        }
-        if k != 4 && (!seen[k] || picked.len() < 12) {
+        let is_forward = !c.opts.skips.deferred_shading;
+        if k != 4 && (!seen[k] || picked.len() < 12 || (is_forward && !forward)) {
             seen[k] = true;
+            forward |= is_forward;
             picked.push(c);
         }
-        if picked.len() >= 12 && seen[..4].iter().all(|&s| s) {
+        if picked.len() >= 12 && seen[..4].iter().all(|&s| s) && forward {
             break;
         }
     }
@@ -160,6 +166,47 @@ fn one_renderer_across_scenes_sizes_and_thread_counts() {
             picked[k].seed,
             picked[k].kind,
             opts.threads
+        );
+    }
+}
+
+/// A frame with deferred shading off (`Skips::deferred_shading = false`,
+/// a measurement switch) once left the depth keys of the renderer's band
+/// scratch set, and the next frame with deferred shading on started from
+/// them as if they were clear (stale depths hid its triangles). Found by
+/// the stress run reusing one renderer: the next frame is a fresh one's.
+#[test]
+fn a_renderer_reused_after_a_frame_without_deferred_shading_renders_like_a_fresh_one() {
+    let big = Scene::with_object(Object::new(torus(64, 32).unwrap()));
+    let mut small =
+        Scene::with_object(Object::new(icosphere(3).unwrap()).with_material(Material {
+            albedo: Vec3::new(0.2, 0.7, 0.3),
+            ..Material::default()
+        }));
+    small.camera.eye = DVec3::new(0.0, 0.0, 6.0);
+    small.lights.push(Light::Point {
+        position: DVec3::new(1.0, 2.0, 3.0),
+        color: Vec3::splat(0.5),
+    });
+    for mode in [Shading::Phong, Shading::Gouraud, Shading::Flat] {
+        let o = RenderOptions {
+            threads: 1,
+            ..RenderOptions::new(96, 80, mode)
+        };
+        let forward = RenderOptions {
+            skips: Skips {
+                deferred_shading: false,
+                ..Skips::ALL
+            },
+            ..o
+        };
+        let want = Renderer::new().render(&small, &o).unwrap();
+        let mut r = Renderer::new();
+        r.render(&big, &forward).unwrap();
+        let got = r.render(&small, &o).unwrap();
+        assert!(
+            got == want,
+            "{mode}: the frame after a forward-shaded one differs"
         );
     }
 }

@@ -44,6 +44,7 @@ use shadelab::geometry::{cube, icosphere, plane, torus, uv_sphere, Mesh};
 use shadelab::raster::{rasterize, to_fixed};
 use shadelab::scene::{MAX_COORDINATE, MIN_NEAR};
 use shadelab::shade::encode_srgb8;
+use shadelab::simd::{with_isa, Isa};
 use shadelab::{
     Camera, Cull, Image, Light, Material, Object, RenderOptions, Renderer, Scene, Shading, Skips,
     SpecularModel,
@@ -535,13 +536,7 @@ pub fn case(seed: u64) -> Case {
             let up = ((MAX_COORDINATE * 0.5) / reach).log2().floor() as i32;
             let down = ((MIN_NEAR * 2.0) / scene.camera.near).log2().ceil() as i32;
             let e = if rng.chance(0.5) {
-                // Flat's face normals break beyond 2^±20 (a known bug).
-                let (lo, hi) = if shading == Shading::Flat {
-                    (down.max(-20), up.min(20))
-                } else {
-                    (down, up)
-                };
-                lo + rng.below((hi - lo + 1).max(1) as usize) as i32
+                down + rng.below((up - down + 1).max(1) as usize) as i32
             } else if rng.chance(0.5) {
                 up + 4 + rng.below(40) as i32
             } else {
@@ -599,10 +594,10 @@ pub fn reach(scene: &Scene) -> f64 {
 
 /// Whether an object is thinner than 1e-3 of its distance from the eye
 /// (its smallest stretch times a fifth of its bounding radius, a lower
-/// bound of its thickness for every shape of the palette). Its front and
-/// back faces then z-fight in a depth buffer of `f32` z/w, and culling its
-/// hidden back faces (a skip) changes which one shows: the `skips` check
-/// leaves such scenes out.
+/// bound of its thickness for every shape of the palette). Where its
+/// front and back faces are that close, culling its hidden back faces (a
+/// skip) can change which of two faces within the depth keys' rounding
+/// shows: the `skips` check leaves such scenes out.
 fn thin(scene: &Scene) -> bool {
     scene.objects.iter().any(|o| {
         let (c, r) = o.mesh.bounding_sphere();
@@ -738,23 +733,37 @@ pub struct Outcome {
     pub failures: Vec<Failure>,
 }
 
+/// The builds the frame of a case runs by default ([`Isa::cpu`], the
+/// widest this CPU has) and the narrower ones it is compared with.
+const BUILDS: [(Isa, &str); 3] = [
+    (Isa::Portable, "portable"),
+    (Isa::Avx2, "avx2"),
+    (Isa::Avx512, "avx512"),
+];
+
+/// The builds this CPU cannot run, which the `builds` check skips (the
+/// stress example says so in its output).
+pub fn skipped_builds() -> Vec<&'static str> {
+    BUILDS
+        .iter()
+        .filter(|(isa, _)| *isa > Isa::cpu())
+        .map(|&(_, name)| name)
+        .collect()
+}
+
 /// The other SIMD builds to compare the frame with, as images of the
-/// same scene and options.
-///
-/// TODO(after merging the depth-precision branch, which adds
-/// `shadelab::simd::{Isa, with_isa}`): render under each of
-/// `Isa::Portable`, `Isa::Avx2` and `Isa::Avx512` (capped to the CPU's:
-/// `Isa::cpu()`), e.g.
-/// `with_isa(isa, || renderer.render(scene, opts))`, and return them.
-/// Until then there is no way to force a build from outside the crate
-/// (the build tests inside it use a private thread-local cap), and the
-/// count `builds_compared` stays 0.
+/// same scene and options: each build narrower than the CPU's widest,
+/// forced with [`with_isa`] (the default frame runs the widest).
 pub fn other_builds(
-    _renderer: &mut Renderer,
-    _scene: &Scene,
-    _opts: &RenderOptions,
-) -> Vec<(&'static str, Image)> {
-    Vec::new()
+    renderer: &mut Renderer,
+    scene: &Scene,
+    opts: &RenderOptions,
+) -> Vec<(&'static str, Result<Image, shadelab::Error>)> {
+    BUILDS
+        .iter()
+        .filter(|(isa, _)| *isa < Isa::cpu())
+        .map(|&(isa, name)| (name, with_isa(isa, || renderer.render(scene, opts))))
+        .collect()
 }
 
 /// Runs every check of the case of `seed` on `renderer` (reused across
@@ -805,20 +814,6 @@ impl Outcome {
     }
 }
 
-enum RendererRef<'a> {
-    Reused(&'a mut Renderer),
-    Fresh(Renderer),
-}
-
-impl RendererRef<'_> {
-    fn get(&mut self) -> &mut Renderer {
-        match self {
-            RendererRef::Reused(r) => r,
-            RendererRef::Fresh(r) => r,
-        }
-    }
-}
-
 struct Ctx<'a> {
     renderer: &'a mut Renderer,
     out: &'a mut Outcome,
@@ -843,22 +838,9 @@ impl Ctx<'_> {
         self.out.fail(self.seed, check, detail);
     }
 
-    /// The renderer for a frame with `opts`: the reused one, or a fresh one
-    /// for a frame with deferred shading off, which leaves the depth keys
-    /// of its scratch set, where the next frame with deferred shading on
-    /// expects them clear (a known bug of `render/frame`, whose test is in
-    /// tests/pending/known_bugs.rs; drop this once it is fixed).
-    fn renderer_for(&mut self, opts: &RenderOptions) -> RendererRef<'_> {
-        if opts.skips.deferred_shading {
-            RendererRef::Reused(self.renderer)
-        } else {
-            RendererRef::Fresh(Renderer::new())
-        }
-    }
-
     fn render(&mut self, scene: &Scene, opts: &RenderOptions) -> Option<Image> {
         self.out.counts.frames += 1;
-        match self.renderer_for(opts).get().render(scene, opts) {
+        match self.renderer.render(scene, opts) {
             Ok(img) => Some(img),
             Err(e) => {
                 self.fail("error", format!("{opts:?}: {e}"));
@@ -869,7 +851,7 @@ impl Ctx<'_> {
 
     fn coverage(&mut self, scene: &Scene, opts: &RenderOptions) -> Option<Vec<bool>> {
         self.out.counts.frames += 1;
-        match self.renderer_for(opts).get().coverage(scene, opts) {
+        match self.renderer.coverage(scene, opts) {
             Ok(c) => Some(c),
             Err(e) => {
                 self.fail("error", format!("coverage {opts:?}: {e}"));
@@ -891,11 +873,7 @@ impl Ctx<'_> {
         }
         let mut img = Image::new(0, 0);
         self.out.counts.frames += 1;
-        let cov = match self
-            .renderer_for(opts)
-            .get()
-            .render_with_coverage(scene, opts, &mut img)
-        {
+        let cov = match self.renderer.render_with_coverage(scene, opts, &mut img) {
             Ok(c) => c,
             Err(e) => return self.fail("error", format!("{e}")),
         };
@@ -924,8 +902,12 @@ impl Ctx<'_> {
             }
         }
         for (name, got) in other_builds(self.renderer, scene, opts) {
+            self.out.counts.frames += 1;
             self.out.counts.builds_compared += 1;
-            self.same("builds", name, &img, &got);
+            match got {
+                Ok(got) => self.same("builds", name, &img, &got),
+                Err(e) => self.fail("error", format!("{name} build: {e}")),
+            }
         }
         match case.kind {
             Kind::Closed => self.closed(case),
@@ -1099,7 +1081,7 @@ impl Ctx<'_> {
         let k = 2f64.powi(e);
         let big = scaled(scene, k);
         let inside = reach(&big) <= MAX_COORDINATE && big.camera.near >= MIN_NEAR;
-        match (inside, self.renderer_for(opts).get().render(&big, opts)) {
+        match (inside, self.renderer.render(&big, opts)) {
             (true, Ok(got)) => {
                 self.out.counts.frames += 1;
                 if let Some(want) = self.render(scene, opts) {

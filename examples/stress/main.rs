@@ -144,8 +144,15 @@ fn main() {
     for (k, v) in rows {
         println!("{k:<22}{v}");
     }
-    if c.builds_compared == 0 {
-        println!("(builds: not compared; see cases::other_builds)");
-    }
+    let skipped = cases::skipped_builds();
+    println!(
+        "builds: {:?} (the default) against each narrower one{}",
+        shadelab::simd::Isa::cpu(),
+        if skipped.is_empty() {
+            String::new()
+        } else {
+            format!("; skipped, this CPU lacks them: {}", skipped.join(", "))
+        }
+    );
     std::process::exit(if c.failures() == 0 { 0 } else { 1 });
 }

@@ -548,10 +548,8 @@ fn band_body<M: Mode, const LOBE: u8>(
         Some(k) => &mut k[..nrows * w + LANES],
         None => {
             let k = &mut s.keys[..nrows * w + LANES];
-            // Deferred shading left them clear (the padding is never drawn).
-            if !deferred {
-                k.fill(DepthKey::CLEAR);
-            }
+            // Every band leaves them clear (the padding is never drawn):
+            // deferred shading as it reads them, forward shading below.
             debug_assert!(k.iter().all(|&x| x == DepthKey::CLEAR));
             k
         }
@@ -613,6 +611,10 @@ fn band_body<M: Mode, const LOBE: u8>(
         }
     }
     if !deferred {
+        if !predrawn {
+            // For the next frame on this scratch, which may be deferred.
+            keys.fill(DepthKey::CLEAR);
+        }
         return forward_shaded;
     }
     let keys = &mut keys[..nrows * w];

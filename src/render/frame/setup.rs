@@ -332,7 +332,20 @@ pub(super) fn screen_of(c: glam::Vec4, inside: bool, w: f32, h: f32, near: f32) 
 /// three varyings of flat mode), flipped back outward under a mirror.
 pub(super) fn face_normal(verts: &[Vert], v: [u32; 3], mirrored: bool) -> Vec3 {
     let w = v.map(|i| Vec3::from_slice(&verts[i as usize].var[..3]));
-    let n = (w[1] - w[0]).cross(w[2] - w[0]).normalize_or(Vec3::Z);
+    let (e1, e2) = (w[1] - w[0], w[2] - w[0]);
+    // Normalizing squares the cross product's length, which overflows f32
+    // for edges beyond about 4e9 and underflows below about 3e-10. Scaling
+    // the edges by a power of two first (to a largest component in
+    // [1, 2)) is exact, so the normal is the same at any scale and, where
+    // the unscaled arithmetic stayed in range, the same bits.
+    let big = e1.abs().max(e2.abs()).max_element();
+    let n = if big.is_normal() {
+        // 2^(127 − E) for a biased exponent E, kept normal for E = 254.
+        let s = f32::from_bits((254 - (big.to_bits() >> 23)).max(1) << 23);
+        (e1 * s).cross(e2 * s).normalize_or(Vec3::Z)
+    } else {
+        e1.cross(e2).normalize_or(Vec3::Z)
+    };
     if mirrored {
         -n
     } else {
