@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Regenerates the pictures the README shows, with the flags it quotes:
-# assets/compare.png, assets/sweep.png, assets/orbit.png and
-# assets/orbit-anim.png. Frame times in them are this machine's, this run.
+# assets/compare.png, assets/sweep.png, assets/orbit.png,
+# assets/orbit-anim.png, assets/tessellate-sweep.png and assets/crease.png
+# (Suzanne, from ../shared/meshes or $SHADELAB_MESHES). Frame times in them are this machine's, this run.
 #
 # usage: scripts/readme-assets.sh [--keep DIR]   (--keep: leave the sweep and
 #                                                orbit folders, CSVs included, in DIR)
@@ -26,5 +27,17 @@ echo "== orbit animation (sphere:16x8 at 256x256, flat, gouraud, phong and the r
 "$BIN" orbit --quiet --width 256 --height 256 --modes flat,gouraud,phong --anim-size 160 \
     --delay 70 --out "$WORK/orbit-anim" >/dev/null
 cp "$WORK/orbit-anim/orbit-anim.png" assets/orbit-anim.png
+echo "== sweep with a tessellated series (sphere:4x2 to sphere:32x16, 2 levels, gouraud and phong)"
+"$BIN" sweep --quiet --meshes sphere:4x2,sphere:8x4,sphere:16x8,sphere:32x16 --tessellate 2 \
+    --modes gouraud,phong --out "$WORK/tessellate" | tee "$WORK/tessellate.txt"
+cp "$WORK/tessellate/sweep.png" assets/tessellate-sweep.png
+MODELS=${SHADELAB_MESHES:-$ROOT/../shared/meshes}/models
+if [[ -f $MODELS/suzanne.obj ]]; then
+  echo "== crease sheet (Suzanne, 30 degrees)"
+  "$BIN" crease --mesh "$MODELS/suzanne.obj" --crease 30 --width 384 --height 384 \
+      --eye 0,0.4,3.2 --light-dir 1,1,2 -o assets/crease.png
+else
+  echo "(no $MODELS/suzanne.obj: assets/crease.png left as it is)"
+fi
 ls -l assets/*.png
 [[ -n $KEEP ]] || rm -rf "$WORK"
