@@ -643,6 +643,9 @@ pub struct Counts {
     pub refused: u64,
     /// Convex meshes where snapping turned a triangle seen edge-on.
     pub folds: u64,
+    /// `skips` frames that differ only on silhouette pixels, where a
+    /// front and a back face tie in depth (see [`silhouette_tie`]).
+    pub silhouette_ties: u64,
     /// Frames compared across SIMD builds.
     pub builds_compared: u64,
     /// Cases per kind: closed, inside, layered, soup, scaled.
@@ -682,6 +685,7 @@ impl Counts {
         self.frames += o.frames;
         self.refused += o.refused;
         self.folds += o.folds;
+        self.silhouette_ties += o.silhouette_ties;
         self.builds_compared += o.builds_compared;
         for k in 0..5 {
             self.kinds[k] += o.kinds[k];
@@ -820,6 +824,32 @@ struct Ctx<'a> {
     seed: u64,
 }
 
+/// Whether two frames of a scene drawn without culling, one with the
+/// `hidden_back_faces` skip and one without, differ only on silhouette
+/// pixels (covered, with an uncovered 4-neighbour). There a back face
+/// beside a silhouette edge projects onto the same side as the front face
+/// and their depths agree to within the depth key's rounding at a centre
+/// close to the edge: drawing both lets rounding pick (a documented limit,
+/// STABILITY.md); culling the back face gives the exact answer.
+fn silhouette_tie(opts: &RenderOptions, a: &Image, b: &Image, cov: &[bool]) -> bool {
+    if opts.cull != Cull::None || !opts.skips.hidden_back_faces {
+        return false;
+    }
+    let (w, h) = (opts.width as usize, opts.height as usize);
+    let silhouette = |i: usize| {
+        let (x, y) = (i % w, i / w);
+        cov[i]
+            && ((x > 0 && !cov[i - 1])
+                || (x + 1 < w && !cov[i + 1])
+                || (y > 0 && !cov[i - w])
+                || (y + 1 < h && !cov[i + w]))
+    };
+    let mut differ =
+        (0..w * h).filter(|&i| a.as_rgba()[4 * i..4 * i + 4] != b.as_rgba()[4 * i..4 * i + 4]);
+    let first = differ.next();
+    first.is_some_and(silhouette) && differ.all(silhouette)
+}
+
 /// The first index where two images differ, as `(x, y)`.
 fn first_difference(a: &Image, b: &Image) -> Option<(u32, u32)> {
     if a.width() != b.width() || a.height() != b.height() {
@@ -898,7 +928,11 @@ impl Ctx<'_> {
                 ..*opts
             };
             if let Some(got) = self.render(scene, &plain) {
-                self.same("skips", "every skip off", &img, &got);
+                if silhouette_tie(opts, &img, &got, &cov) {
+                    self.out.counts.silhouette_ties += 1;
+                } else {
+                    self.same("skips", "every skip off", &img, &got);
+                }
             }
         }
         for (name, got) in other_builds(self.renderer, scene, opts) {

@@ -118,11 +118,12 @@ fn main() {
         .zip(c.kinds)
         .map(|(k, v)| format!("{k} {v}"))
         .collect();
-    let rows: [(&str, u64); 20] = [
+    let rows: [(&str, u64); 21] = [
         ("cases", c.cases),
         ("frames", c.frames),
         ("refused as expected", c.refused),
         ("folds (info)", c.folds),
+        ("silhouette ties (info)", c.silhouette_ties),
         ("builds compared", c.builds_compared),
         ("panics", c.panics),
         ("errors", c.errors),
@@ -142,7 +143,7 @@ fn main() {
     ];
     println!("kinds: {}", kinds.join(", "));
     for (k, v) in rows {
-        println!("{k:<22}{v}");
+        println!("{k:<24}{v}");
     }
     let skipped = cases::skipped_builds();
     println!(
