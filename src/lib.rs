@@ -45,4 +45,4 @@ mod test_rng;
 pub use error::{Error, Result};
 pub use image::Image;
 pub use render::{render, Cull, RenderOptions, Renderer, Shading, Skips};
-pub use scene::{Camera, Light, Material, Object, Scene, SpecularModel};
+pub use scene::{Camera, Light, Material, Object, ReflectionFix, Scene, SpecularModel};

@@ -33,6 +33,7 @@ fn scene(mesh: &str, c: &Case) -> Scene {
         ks: 1.0,
         shininess: c.shininess,
         specular: c.model,
+        ..Material::default()
     };
     let mut sc = Scene::with_object(
         Object::new(mesh)

@@ -10,7 +10,7 @@ use clap::Args;
 use glam::DVec3;
 use shadelab::geometry::VertexNormals;
 use shadelab::scene::file::{BuiltScene, LightDesc, ObjectDesc, SceneFile};
-use shadelab::{Cull, SpecularModel};
+use shadelab::{Cull, ReflectionFix, SpecularModel};
 
 /// Parses `x,y,z` into three finite numbers.
 pub fn parse_vec3(s: &str) -> Result<DVec3, String> {
@@ -65,6 +65,17 @@ fn parse_vertex_normals(s: &str) -> Result<VertexNormals, String> {
 
 fn parse_specular(s: &str) -> Result<SpecularModel, String> {
     SpecularModel::parse(s).ok_or_else(|| format!("`{s}` is not one of phong, blinn"))
+}
+
+fn parse_mirror(s: &str) -> Result<f64, String> {
+    match s.trim().parse::<f64>() {
+        Ok(x) if (0.0..=1.0).contains(&x) => Ok(x),
+        _ => Err(format!("`{s}` is not a number from 0 to 1")),
+    }
+}
+
+fn parse_fix(s: &str) -> Result<ReflectionFix, String> {
+    ReflectionFix::parse(s).ok_or_else(|| format!("`{s}` is not one of geometric, none"))
 }
 
 fn parse_cull(s: &str) -> Result<Cull, String> {
@@ -135,6 +146,12 @@ pub struct SceneArgs {
     /// Specular lobe: phong or blinn [default: phong]
     #[arg(long, value_name = "MODEL", value_parser = parse_specular)]
     pub specular: Option<SpecularModel>,
+    /// Mirror factor, 0 to 1: that much of the environment in the reflected view direction is added [default: 0]
+    #[arg(long, value_name = "K", value_parser = parse_mirror, allow_hyphen_values = true)]
+    pub mirror: Option<f64>,
+    /// Reflections below the geometric triangle: geometric (bent onto it) or none (black) [default: geometric]
+    #[arg(long, value_name = "FIX", value_parser = parse_fix)]
+    pub reflection_fix: Option<ReflectionFix>,
     /// Back-face culling: back or none [default: none]
     #[arg(long, value_name = "MODE", value_parser = parse_cull)]
     pub cull: Option<Cull>,
@@ -191,6 +208,10 @@ impl SceneArgs {
             m.shininess = self.shininess.or(m.shininess);
             if let Some(s) = self.specular {
                 m.specular = Some(s.name().into());
+            }
+            m.mirror = self.mirror.or(m.mirror);
+            if let Some(f) = self.reflection_fix {
+                m.reflection_fix = Some(f.name().into());
             }
         }
         Ok(f)

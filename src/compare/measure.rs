@@ -157,7 +157,7 @@ pub fn measure(
 }
 
 /// The scene with only object `k`'s specular term left (every material
-/// black and non-diffuse, every other object's `ks` 0, so it still hides
+/// black, non-diffuse and without a mirror term, every other object's `ks` 0, so it still hides
 /// what is behind it), or `None` if object `k` has no specular term.
 pub fn specular_only(scene: &Scene, k: usize) -> Option<Scene> {
     if scene.objects.get(k)?.material.ks <= 0.0 {
@@ -168,6 +168,7 @@ pub fn specular_only(scene: &Scene, k: usize) -> Option<Scene> {
         o.material.albedo = glam::Vec3::ZERO;
         o.material.ambient = 0.0;
         o.material.kd = 0.0;
+        o.material.mirror = 0.0;
         if j != k {
             o.material.ks = 0.0;
         }

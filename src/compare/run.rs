@@ -22,6 +22,10 @@ pub struct ModeResult {
     pub figures: Option<Figures>,
     /// Per-pixel error in levels; `None` for the reference itself.
     pub error_map: Option<Vec<f32>>,
+    /// Where the scene has a mirror term: the pixels whose mirror term
+    /// looks below their triangle ([`Renderer::reflections_below`]);
+    /// `None` without a mirror term and for the reference.
+    pub below: Option<Vec<bool>>,
 }
 
 /// A finished comparison.
@@ -35,6 +39,10 @@ pub struct Comparison {
     pub triangles: usize,
     /// Per object, the reference's highlight (`None` without one).
     pub highlights: Vec<Option<Highlight>>,
+    /// Whether the sheet outlines the pixels whose reflection looks below
+    /// their triangle: some object has a mirror term with
+    /// `--reflection-fix none`.
+    pub mark_below: bool,
 }
 
 /// Frames timed per mode (one untimed first; the median is reported).
@@ -99,7 +107,13 @@ pub fn compare_with_progress(
     for &shading in &order {
         let opts = RenderOptions { shading, ..*base };
         let m = measure(&mut renderer, scene, &opts, &reference, COMPARE_FRAMES)?;
+        let below = if scene.objects.iter().any(|o| o.material.mirror > 0.0) {
+            Some(renderer.reflections_below(scene, &opts)?)
+        } else {
+            None
+        };
         results.push(ModeResult {
+            below,
             shading,
             image: m.image,
             frame_ms: m.timing.median_ms,
@@ -114,11 +128,16 @@ pub fn compare_with_progress(
         frame_ms: reference.timing.median_ms,
         figures: None,
         error_map: None,
+        below: None,
     });
     Ok(Comparison {
         results,
         reference: reference.shading,
         triangles: scene.objects.iter().map(|o| o.mesh.triangles().len()).sum(),
         highlights: reference.highlights,
+        mark_below: scene.objects.iter().any(|o| {
+            o.material.mirror > 0.0
+                && o.material.reflection_fix == crate::scene::ReflectionFix::None
+        }),
     })
 }

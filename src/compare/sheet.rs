@@ -76,7 +76,42 @@ fn figures(r: &ModeResult) -> Vec<(String, String)> {
         }
     }
     rows.push(("coverage".into(), format!("{} px", grouped(e.coverage_px))));
+    if let Some(b) = &r.below {
+        let n = b.iter().filter(|&&x| x).count();
+        rows.push(("below surface".into(), format!("{} px", grouped(n))));
+    }
     rows
+}
+
+/// Magenta: the outline of the pixels whose reflection looks below their
+/// triangle.
+const BELOW_MARK: [u8; 4] = [255, 0, 255, 255];
+
+/// `image` with the regions of `below` outlined: every pixel next to one
+/// of them (4-neighbours) but not in one turns magenta, so the black
+/// reflections themselves stay visible inside their outline.
+fn outline(image: &crate::image::Image, below: &[bool]) -> crate::image::Image {
+    let (w, h) = (image.width() as usize, image.height() as usize);
+    let mut out = image.clone();
+    if below.len() != w * h {
+        return out;
+    }
+    let rgba = out.as_rgba_mut();
+    for y in 0..h {
+        for x in 0..w {
+            if below[y * w + x] {
+                continue;
+            }
+            let near = (x > 0 && below[y * w + x - 1])
+                || (x + 1 < w && below[y * w + x + 1])
+                || (y > 0 && below[(y - 1) * w + x])
+                || (y + 1 < h && below[(y + 1) * w + x]);
+            if near {
+                rgba[4 * (y * w + x)..4 * (y * w + x) + 4].copy_from_slice(&BELOW_MARK);
+            }
+        }
+    }
+    out
 }
 
 /// Builds the sheet for a comparison. `title` heads it; `scene_notes`
@@ -138,7 +173,10 @@ pub fn sheet(c: &Comparison, title: String, scene_notes: Vec<String>) -> Sheet {
                     },
                     format!("{:.2} ms / frame", r.frame_ms),
                 ],
-                image: r.image.clone(),
+                image: match &r.below {
+                    Some(b) if c.mark_below => outline(&r.image, b),
+                    _ => r.image.clone(),
+                },
                 error: r.error_map.as_ref().map(|levels| ErrorMap {
                     width: w,
                     height: h,
@@ -160,6 +198,15 @@ pub fn sheet(c: &Comparison, title: String, scene_notes: Vec<String>) -> Sheet {
          specular peak over the reference's (1 = all there, 0 = gone); coverage: pixels covered by exactly one of the two."
             .to_string(),
     ];
+    if c.results.iter().any(|r| r.below.is_some()) {
+        notes.push(
+            "Mirror: below surface counts the pixels whose reflected view direction (about the mode's shading normal) \
+             points below the triangle they show, from the geometry; with --reflection-fix none their mirror term is \
+             black and they are outlined in magenta, with geometric the direction is bent onto the triangle and none \
+             are left. Gouraud reflects at the vertices only (0 by construction)."
+                .to_string(),
+        );
+    }
     notes.extend(scene_notes);
     Sheet {
         title,

@@ -3,6 +3,7 @@
 
 mod bands;
 mod frame;
+mod mirror;
 mod modes;
 mod occlusion;
 mod pool;
@@ -363,10 +364,57 @@ impl Renderer {
             .collect())
     }
 
+    /// Which pixels of `opts.shading` have a mirror term that looks below
+    /// their triangle (row-major), computed from the geometry: the
+    /// direction the term uses (the view reflected about the mode's shading
+    /// normal, bent under `--reflection-fix geometric`) has a negative dot
+    /// product with the visible triangle's geometric normal, on an object
+    /// with a mirror term. These pixels' term is black; under `geometric`
+    /// there are none. Always empty for `gouraud`,
+    /// which reflects only at vertices, about their own normals, and for
+    /// `reference`, which reflects about the true normal at the true hit.
+    pub fn reflections_below(&mut self, scene: &Scene, opts: &RenderOptions) -> Result<Vec<bool>> {
+        opts.validate()?;
+        scene.validate()?;
+        let n = opts.width as usize * opts.height as usize;
+        let mut plain = scene.clone();
+        plain.background = glam::Vec3::ZERO;
+        let mut image = Image::new(opts.width, opts.height);
+        self.workers.ensure(opts.thread_count());
+        let (b, w, rgba) = (&mut self.buffers, &self.workers, image.as_rgba_mut());
+        use modes::Below;
+        self.stats = match opts.shading {
+            Shading::Gouraud | Shading::Reference => return Ok(vec![false; n]),
+            Shading::Flat => frame::draw::<Below<modes::Flat>>(b, w, &plain, opts, rgba)?,
+            Shading::Phong => frame::draw::<Below<modes::Phong>>(b, w, &plain, opts, rgba)?,
+            Shading::Exact | Shading::ExactHit if scene_lacks_surface(scene) => {
+                return Err(Error::NoSurface {
+                    mode: opts.shading.name().into(),
+                    mesh: scene
+                        .objects
+                        .iter()
+                        .find(|o| o.mesh.surface().is_none())
+                        .map_or(String::new(), |o| o.mesh.name().into()),
+                })
+            }
+            Shading::Exact => frame::draw::<Below<modes::Exact>>(b, w, &plain, opts, rgba)?,
+            Shading::ExactHit => frame::draw::<Below<modes::ExactHit>>(b, w, &plain, opts, rgba)?,
+        };
+        Ok(image
+            .as_rgba()
+            .chunks_exact(4)
+            .map(|p| p[0] == 255)
+            .collect())
+    }
+
     /// Statistics of the last raster frame.
     pub fn stats(&self) -> FrameStats {
         self.stats
     }
+}
+
+fn scene_lacks_surface(scene: &Scene) -> bool {
+    scene.objects.iter().any(|o| o.mesh.surface().is_none())
 }
 
 /// Renders a scene once.

@@ -11,11 +11,14 @@ use crate::raster::clip::MAX_VARYINGS;
 use crate::scene::Object;
 use crate::shade::equation::{lobe, shade_any, shade_lanes};
 use crate::shade::lanes::{Real, V3};
+use crate::shade::mirror::{add_clamped, below, mirror_dir, mirror_lanes, MirrorParams};
 use crate::shade::{Lighting, SurfaceParams};
 
 /// What the frame needs to know about one object.
 pub(crate) struct ObjectUniforms {
     pub params: SurfaceParams,
+    /// The mirror term, `None` where the material has none.
+    pub mirror: Option<MirrorParams>,
     pub lobe: u8,
     pub model: DAffine3,
     pub mvp: Mat4,
@@ -112,6 +115,7 @@ impl ObjectUniforms {
         };
         Ok(ObjectUniforms {
             params,
+            mirror: MirrorParams::of(&o.material),
             lobe,
             visible,
             bounds: (centre, radius),
@@ -148,6 +152,19 @@ pub(crate) trait Mode: Sync {
     /// Whether the vertex stage shades (so that it pays to run
     /// [`vertex`](Mode::vertex) on eight vertices at once).
     const SHADES_VERTICES: bool = false;
+
+    /// Whether the fragment has a shading point and normal of its own
+    /// ([`surface`](Mode::surface)): then the mirror term is evaluated per
+    /// pixel, against the triangle's geometric normal.
+    const PER_PIXEL: bool = true;
+
+    /// The world point and unit world normal the fragment shades with
+    /// (per-pixel modes only).
+    #[inline(always)]
+    fn surface<R: Real>(o: &ObjectUniforms, v: &[R; MAX_VARYINGS], face: V3<R>) -> (V3<R>, V3<R>) {
+        let _ = (o, v);
+        (V3::splat(Vec3::ZERO), face)
+    }
 
     /// Varyings of one vertex or eight ([`Real`]), as two triples, from
     /// the world position, unit world normal (zero when `NEEDS_NORMAL` is
@@ -215,7 +232,12 @@ impl Mode for Flat {
         v: &[R; MAX_VARYINGS],
         face: V3<R>,
     ) -> V3<R> {
-        shade_lanes::<R, LOBE>(&o.params, l, v3(v, 0), face)
+        let (p, n) = Self::surface(o, v, face);
+        shade_lanes::<R, LOBE>(&o.params, l, p, n)
+    }
+    #[inline(always)]
+    fn surface<R: Real>(_: &ObjectUniforms, v: &[R; MAX_VARYINGS], face: V3<R>) -> (V3<R>, V3<R>) {
+        (v3(v, 0), face)
     }
 }
 
@@ -224,6 +246,7 @@ impl Mode for Gouraud {
     const NEEDS_NORMAL: bool = true;
     const NEEDS_FACE: bool = false;
     const SHADES_VERTICES: bool = true;
+    const PER_PIXEL: bool = false;
     #[inline(always)]
     fn vertex<R: Real>(
         l: &Lighting,
@@ -232,10 +255,13 @@ impl Mode for Gouraud {
         normal: V3<R>,
         _: V3<R>,
     ) -> [V3<R>; 2] {
-        [
-            shade_any(&o.params, l, world, normal),
-            V3::splat(Vec3::ZERO),
-        ]
+        let mut c = shade_any(&o.params, l, world, normal);
+        if let Some(m) = &o.mirror {
+            // A shared vertex has no one triangle: its own normal stands
+            // for the geometry (only a vertex facing away reflects below it).
+            c = add_clamped(c, mirror_lanes(m, o.eye_world, world, normal, normal));
+        }
+        [c, V3::splat(Vec3::ZERO)]
     }
     #[inline(always)]
     fn fragment<R: Real, const LOBE: u8>(
@@ -268,11 +294,15 @@ impl Mode for Phong {
         l: &Lighting,
         o: &ObjectUniforms,
         v: &[R; MAX_VARYINGS],
-        _: V3<R>,
+        face: V3<R>,
     ) -> V3<R> {
+        let (p, n) = Self::surface(o, v, face);
+        shade_lanes::<R, LOBE>(&o.params, l, p, n)
+    }
+    #[inline(always)]
+    fn surface<R: Real>(_: &ObjectUniforms, v: &[R; MAX_VARYINGS], _: V3<R>) -> (V3<R>, V3<R>) {
         // Interpolated unit vectors are shorter than unit: renormalize.
-        let n = v3(v, 3).normalize_or(V3::splat(Vec3::Z));
-        shade_lanes::<R, LOBE>(&o.params, l, v3(v, 0), n)
+        (v3(v, 0), v3(v, 3).normalize_or(V3::splat(Vec3::Z)))
     }
 }
 
@@ -296,11 +326,16 @@ impl Mode for Exact {
         l: &Lighting,
         o: &ObjectUniforms,
         v: &[R; MAX_VARYINGS],
-        _: V3<R>,
+        face: V3<R>,
     ) -> V3<R> {
+        let (p, n) = Self::surface(o, v, face);
+        shade_lanes::<R, LOBE>(&o.params, l, p, n)
+    }
+    #[inline(always)]
+    fn surface<R: Real>(o: &ObjectUniforms, v: &[R; MAX_VARYINGS], _: V3<R>) -> (V3<R>, V3<R>) {
         let grad = surface_gradient(o.surface, v3(v, 3));
         let n = mat3_mul(&o.normal_matrix, grad).normalize_or(V3::splat(Vec3::Z));
-        shade_lanes::<R, LOBE>(&o.params, l, v3(v, 0), n)
+        (v3(v, 0), n)
     }
 }
 
@@ -387,8 +422,13 @@ impl Mode for ExactHit {
         l: &Lighting,
         o: &ObjectUniforms,
         v: &[R; MAX_VARYINGS],
-        _: V3<R>,
+        face: V3<R>,
     ) -> V3<R> {
+        let (p, n) = Self::surface(o, v, face);
+        shade_lanes::<R, LOBE>(&o.params, l, p, n)
+    }
+    #[inline(always)]
+    fn surface<R: Real>(o: &ObjectUniforms, v: &[R; MAX_VARYINGS], _: V3<R>) -> (V3<R>, V3<R>) {
         let eye_o = V3::splat(o.eye_object);
         let t = true_hit(o.surface, eye_o, v3(v, 3).sub(eye_o));
         // An affine map keeps the ray parameter: the world hit is the
@@ -398,7 +438,7 @@ impl Mode for ExactHit {
         let p = eye_o.add(v3(v, 3).sub(eye_o).scale(t));
         let n = mat3_mul(&o.normal_matrix, surface_gradient(o.surface, p))
             .normalize_or(V3::splat(Vec3::Z));
-        shade_lanes::<R, LOBE>(&o.params, l, world, n)
+        (world, n)
     }
 }
 
@@ -422,6 +462,7 @@ fn surface_gradient<R: Real>(surface: Option<Surface>, p: V3<R>) -> V3<R> {
 pub(crate) struct Coverage;
 
 impl Mode for Coverage {
+    const PER_PIXEL: bool = false;
     const NVAR: usize = 0;
     const NEEDS_NORMAL: bool = false;
     const NEEDS_FACE: bool = false;
@@ -443,6 +484,43 @@ impl Mode for Coverage {
         _: V3<R>,
     ) -> V3<R> {
         V3::splat(Vec3::ONE)
+    }
+}
+
+/// The pixels of mode `M` whose mirror term looks below their triangle
+/// (white; black elsewhere and on objects without a mirror term): the
+/// reflected view direction against the triangle's geometric normal under
+/// `--reflection-fix none`, the bent direction under `geometric`.
+pub(crate) struct Below<M>(std::marker::PhantomData<M>);
+
+impl<M: Mode> Mode for Below<M> {
+    const NVAR: usize = M::NVAR;
+    const NEEDS_NORMAL: bool = M::NEEDS_NORMAL;
+    const NEEDS_FACE: bool = true;
+    const PER_PIXEL: bool = false;
+    #[inline(always)]
+    fn vertex<R: Real>(
+        l: &Lighting,
+        o: &ObjectUniforms,
+        world: V3<R>,
+        normal: V3<R>,
+        object: V3<R>,
+    ) -> [V3<R>; 2] {
+        M::vertex(l, o, world, normal, object)
+    }
+    #[inline(always)]
+    fn fragment<R: Real, const LOBE: u8>(
+        _: &Lighting,
+        o: &ObjectUniforms,
+        v: &[R; MAX_VARYINGS],
+        face: V3<R>,
+    ) -> V3<R> {
+        let Some(m) = &o.mirror else {
+            return V3::splat(Vec3::ZERO);
+        };
+        let (p, n) = M::surface(o, v, face);
+        let b = below(mirror_dir(m, o.eye_world, p, n, face), face);
+        V3::new(b, b, b)
     }
 }
 

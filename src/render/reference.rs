@@ -127,6 +127,7 @@ pub(crate) fn draw(
 ) -> Result<()> {
     let caster = RayCaster::new(scene, opts.width, opts.height)?;
     let lighting = Lighting::new(scene);
+    let mirror = super::mirror::ReferenceMirror::new(scene)?;
     let w = opts.width as usize;
     let n = opts.reference_samples.max(1) as usize;
     let bg = scene.background.clamp(Vec3::ZERO, Vec3::ONE).as_dvec3();
@@ -144,8 +145,13 @@ pub(crate) fn draw(
                             Some(hit) => {
                                 any = true;
                                 let params = &caster.targets[hit.object].params;
-                                shade(params, &lighting, hit.point.as_vec3(), hit.normal.as_vec3())
-                                    .as_dvec3()
+                                let c = shade(
+                                    params,
+                                    &lighting,
+                                    hit.point.as_vec3(),
+                                    hit.normal.as_vec3(),
+                                );
+                                mirror.add(hit.object, hit.point, hit.normal, c).as_dvec3()
                             }
                             None => bg,
                         };

@@ -37,6 +37,8 @@
 //! ks = 0.5
 //! shininess = 64
 //! specular = "phong"       # or blinn
+//! mirror = 0               # 0..1: that much of the environment, reflected
+//! reflection_fix = "geometric"  # or none (reflections below the triangle go black)
 //! ```
 //!
 //! Unknown keys and bad values are errors naming the key and line. A file
@@ -61,7 +63,7 @@ use std::sync::Arc;
 use glam::{DAffine3, DQuat, DVec3, Vec3};
 use serde::{Deserialize, Serialize};
 
-use super::{Camera, Light, Material, Object, Scene, SpecularModel};
+use super::{Camera, Light, Material, Object, ReflectionFix, Scene, SpecularModel};
 use crate::error::{clip, Error, Result};
 use crate::geometry::{MeshSpec, VertexNormals, MAX_TRIANGLES, MAX_VERTICES};
 use crate::render::Cull;
@@ -166,6 +168,10 @@ pub struct MaterialDesc {
     pub shininess: Option<f64>,
     /// "phong" or "blinn" (default `"phong"`).
     pub specular: Option<String>,
+    /// Mirror factor in 0..=1 (default `0`, no mirror term).
+    pub mirror: Option<f64>,
+    /// "geometric" or "none" (default `"geometric"`).
+    pub reflection_fix: Option<String>,
 }
 
 /// A scene ready to render, with the image settings that came with it.
@@ -495,6 +501,22 @@ impl MaterialDesc {
             Some(s) => SpecularModel::parse(s)
                 .ok_or_else(|| Error::value("material.specular", "must be phong or blinn"))?,
         };
+        let mirror = match self.mirror {
+            None => d.mirror,
+            Some(x) if (0.0..=1.0).contains(&x) => x as f32,
+            Some(_) => {
+                return Err(Error::value(
+                    "material.mirror",
+                    "must be a number from 0 to 1",
+                ))
+            }
+        };
+        let reflection_fix = match &self.reflection_fix {
+            None => d.reflection_fix,
+            Some(s) => ReflectionFix::parse(s).ok_or_else(|| {
+                Error::value("material.reflection_fix", "must be geometric or none")
+            })?,
+        };
         Ok(Material {
             albedo,
             ambient: num("material.ambient", self.ambient, d.ambient)?,
@@ -502,6 +524,8 @@ impl MaterialDesc {
             ks: num("material.ks", self.ks, d.ks)?,
             shininess: num("material.shininess", self.shininess, d.shininess)?,
             specular,
+            mirror,
+            reflection_fix,
         })
     }
 }

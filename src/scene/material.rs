@@ -33,7 +33,40 @@ impl SpecularModel {
     }
 }
 
-/// Surface appearance: `ambient·albedo + Σ light·(kd·albedo·max(0,n·l) + ks·spec)`.
+/// What the mirror term does where a reflected direction points below the
+/// geometric triangle (see [`crate::shade`]'s mirror term).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum ReflectionFix {
+    /// Nothing: such a reflection sees the inside of the object, and its
+    /// mirror contribution is black.
+    None,
+    /// Bend the reflected direction back onto the triangle's plane (the
+    /// default).
+    #[default]
+    Geometric,
+}
+
+impl ReflectionFix {
+    /// The CLI name.
+    pub fn name(self) -> &'static str {
+        match self {
+            ReflectionFix::None => "none",
+            ReflectionFix::Geometric => "geometric",
+        }
+    }
+
+    /// Parses `none` or `geometric`.
+    pub fn parse(s: &str) -> Option<Self> {
+        match s {
+            "none" => Some(ReflectionFix::None),
+            "geometric" => Some(ReflectionFix::Geometric),
+            _ => None,
+        }
+    }
+}
+
+/// Surface appearance: `ambient·albedo + Σ light·(kd·albedo·max(0,n·l) + ks·spec)
+/// + mirror·environment(reflected view direction)`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Material {
     /// Linear RGB albedo, each component in [0, 1].
@@ -48,11 +81,17 @@ pub struct Material {
     pub shininess: f32,
     /// The specular lobe.
     pub specular: SpecularModel,
+    /// Mirror factor in [0, 1]: this times the environment's radiance in
+    /// the reflected view direction is added to the colour (0, the
+    /// default, turns the term off entirely).
+    pub mirror: f32,
+    /// Where a reflected direction points below the geometric triangle.
+    pub reflection_fix: ReflectionFix,
 }
 
 impl Default for Material {
     /// The defaults of `docs/conventions.md`: albedo (0.8, 0.2, 0.2), ambient 0.05,
-    /// kd 1, ks 0.5, shininess 64, Phong lobe.
+    /// kd 1, ks 0.5, shininess 64, Phong lobe, no mirror (its fix `geometric`).
     fn default() -> Self {
         Material {
             albedo: Vec3::new(0.8, 0.2, 0.2),
@@ -61,6 +100,8 @@ impl Default for Material {
             ks: 0.5,
             shininess: 64.0,
             specular: SpecularModel::Phong,
+            mirror: 0.0,
+            reflection_fix: ReflectionFix::Geometric,
         }
     }
 }
@@ -83,6 +124,9 @@ impl Material {
             if !v.is_finite() || v < 0.0 {
                 return Err(Error::value(name, "must be a finite number ≥ 0"));
             }
+        }
+        if !(0.0..=1.0).contains(&self.mirror) {
+            return Err(Error::value("mirror", "must be a number from 0 to 1"));
         }
         Ok(())
     }

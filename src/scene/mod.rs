@@ -15,7 +15,7 @@ use glam::{DAffine3, DMat3, Vec3};
 
 pub use camera::Camera;
 pub use light::Light;
-pub use material::{Material, SpecularModel};
+pub use material::{Material, ReflectionFix, SpecularModel};
 pub use transform::{normal_matrix, transform_normal};
 
 use crate::error::{Error, Result};

@@ -140,6 +140,24 @@ pub fn shade(s: &SurfaceParams, lighting: &Lighting, p: Vec3, n: Vec3) -> Vec3 {
     shade_any::<f32>(s, lighting, V3::from_vec3(p), V3::from_vec3(n)).vec3()
 }
 
+/// [`shade`] seen from `eye` instead of the camera: for a point that a
+/// mirror reflects (the viewer is the reflecting point).
+pub(crate) fn shade_from(
+    s: &SurfaceParams,
+    lighting: &Lighting,
+    eye: Vec3,
+    p: Vec3,
+    n: Vec3,
+) -> Vec3 {
+    let (p, n) = (V3::from_vec3(p), V3::from_vec3(n));
+    match s.lobe() {
+        lobe::NONE => shade_lanes_from::<f32, { lobe::NONE }>(s, lighting, eye, p, n),
+        lobe::PHONG => shade_lanes_from::<f32, { lobe::PHONG }>(s, lighting, eye, p, n),
+        _ => shade_lanes_from::<f32, { lobe::BLINN }>(s, lighting, eye, p, n),
+    }
+    .vec3()
+}
+
 /// [`shade`] on one lane or eight, the lobe chosen at run time.
 #[inline(always)]
 pub(crate) fn shade_any<R: Real>(
@@ -164,11 +182,23 @@ pub(crate) fn shade_lanes<R: Real, const LOBE: u8>(
     p: V3<R>,
     n: V3<R>,
 ) -> V3<R> {
+    shade_lanes_from::<R, LOBE>(s, lighting, lighting.eye, p, n)
+}
+
+/// [`shade_lanes`] with the viewer at `eye`.
+#[inline(always)]
+fn shade_lanes_from<R: Real, const LOBE: u8>(
+    s: &SurfaceParams,
+    lighting: &Lighting,
+    eye: Vec3,
+    p: V3<R>,
+    n: V3<R>,
+) -> V3<R> {
     let zero = V3::splat(Vec3::ZERO);
     let v = if LOBE == lobe::NONE {
         zero
     } else {
-        V3::splat(lighting.eye).sub(p).normalize_or(zero)
+        V3::splat(eye).sub(p).normalize_or(zero)
     };
     let mut c = V3::splat(s.ambient);
     for light in &lighting.lights {
@@ -298,6 +328,7 @@ mod tests {
                 } else {
                     SpecularModel::Blinn
                 },
+                ..Material::default()
             };
             let scene = crate::Scene {
                 lights: vec![

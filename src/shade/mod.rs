@@ -12,15 +12,23 @@
 //! phong:  r = 2(n·l)n − l,       spec = ks · max(0, r·v)^shininess   (0 where n·l ≤ 0)
 //! blinn:  h = normalize(l + v),  spec = ks · max(0, n·h)^shininess   (0 where n·l ≤ 0)
 //! colour  = ambient · albedo + Σ_lights light_colour · (diffuse + spec)
+//!           + mirror · E(2(n·v)n − v)                          (only where mirror > 0)
 //! ```
+//!
+//! `E` is the procedural [`environment`] (sky, ground, sun); see the
+//! mirror term's own module for what happens where the reflected
+//! direction points below the triangle (`--reflection-fix`).
 //!
 //! The colour is clamped to [0, 1] per channel and encoded with the exact
 //! piecewise sRGB curve, then rounded to 8 bits ([`encode_srgb8`]).
 
+pub mod environment;
 pub(crate) mod equation;
 pub(crate) mod lanes;
+pub(crate) mod mirror;
 mod srgb;
 
+pub use environment::environment;
 pub use equation::{shade, Lighting, SurfaceParams};
 pub use srgb::{decode_srgb8, encode_srgb, encode_srgb8, encode_srgb8_exact};
 pub(crate) use srgb::{encoder, Encoder};

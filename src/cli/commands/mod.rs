@@ -128,7 +128,11 @@ fn scene_line(built: &BuiltScene, mesh_label: &str) -> String {
         short(m.ks as f64),
         short(m.shininess as f64),
         m.specular.name()
-    )
+    ) + &if m.mirror > 0.0 {
+        format!("; mirror {} (reflection fix {})", short(m.mirror as f64), m.reflection_fix.name())
+    } else {
+        String::new()
+    }
 }
 
 /// A progress bar on stderr, drawn only when stderr is a terminal and

@@ -11,6 +11,7 @@ use crate::raster::clip::MAX_VARYINGS;
 use crate::render::modes::{fragment_dyn, Mode, ObjectUniforms, Varyings};
 use crate::shade::equation::lobe;
 use crate::shade::lanes::{movemask, Mask, Real, F8, LANES, V3};
+use crate::shade::mirror::{add_clamped, mirror_lanes};
 use crate::simd::{builds, Simd};
 
 builds! {
@@ -103,7 +104,7 @@ pub(super) fn shade_one<M: Mode, const LOBE: u8>(
     y: i32,
 ) -> [u8; 4] {
     let v = interpolate::<M>(ctx, id, tri, x, y);
-    let f = if M::NEEDS_FACE {
+    let f = if ctx.faces {
         ctx.face(id, tri)
     } else {
         Vec3::ZERO
@@ -114,7 +115,8 @@ pub(super) fn shade_one<M: Mode, const LOBE: u8>(
     [e.encode(c.x), e.encode(c.y), e.encode(c.z), 255]
 }
 
-/// The fragment for one pixel or eight, with the lobe fixed or looked up.
+/// The fragment for one pixel or eight, with the lobe fixed or looked up,
+/// and the mirror term of a per-pixel mode where the object has one.
 #[inline(always)]
 pub(super) fn fragment<M: Mode, R: Real, const LOBE: u8>(
     ctx: &Ctx,
@@ -122,10 +124,17 @@ pub(super) fn fragment<M: Mode, R: Real, const LOBE: u8>(
     v: &[R; MAX_VARYINGS],
     face: V3<R>,
 ) -> V3<R> {
-    if LOBE == MIXED {
+    let c = if LOBE == MIXED {
         fragment_dyn::<M, R>(ctx.lighting, o, v, face)
     } else {
         M::fragment::<R, LOBE>(ctx.lighting, o, v, face)
+    };
+    match &o.mirror {
+        Some(m) if M::PER_PIXEL => {
+            let (p, n) = M::surface(o, v, face);
+            add_clamped(c, mirror_lanes(m, o.eye_world, p, n, face))
+        }
+        _ => c,
     }
 }
 
@@ -184,7 +193,7 @@ pub(super) fn shade_group<M: Mode, const LOBE: u8, S: Simd>(
             let v = (F8::splat(row[k]) + F8::splat(p.a[k]) * t) * inv;
             *slot = if whole { v } else { hit.select(simd, v, *slot) };
         }
-        if M::NEEDS_FACE {
+        if ctx.faces {
             let f = ctx.face(id, tri);
             for (slot, x) in face.iter_mut().zip([f.x, f.y, f.z]) {
                 *slot = hit.select(simd, F8::splat(x), *slot);

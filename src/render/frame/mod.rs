@@ -109,6 +109,9 @@ struct Ctx<'a> {
     predrawn: &'a [bool],
     /// The build of the band loops.
     build: Build,
+    /// Whether triangles carry their geometric normals: for flat shading,
+    /// and for the mirror term of the per-pixel modes.
+    faces: bool,
 }
 
 impl Ctx<'_> {
@@ -199,6 +202,8 @@ pub(crate) fn draw<M: Mode>(
         .map(|o| ObjectUniforms::new(o, view_proj, scene, opts))
         .collect::<crate::Result<Vec<_>>>()?;
     let lighting = Lighting::new(scene);
+    let mirrors = M::PER_PIXEL && objects.iter().any(|o| o.mirror.is_some());
+    let faces = M::NEEDS_FACE || mirrors;
     let clipper = Clipper::new(width, height, cam.far as f32);
     // Detected once, on the calling thread (whose cap tests may set), for
     // every stage on whatever thread.
@@ -262,6 +267,7 @@ pub(crate) fn draw<M: Mode>(
         size: (width, height),
         near: cam.near as f32,
         build,
+        faces,
     };
     let make = || Scratch {
         keys: vec![DepthKey::CLEAR; BAND_ROWS * width as usize + LANES],
@@ -336,6 +342,7 @@ pub(crate) fn draw<M: Mode>(
             skip_world: false,
             predrawn: &[],
             build,
+            faces,
         };
         let work: Vec<_> = bound
             .bands_mut()
@@ -380,7 +387,7 @@ pub(crate) fn draw<M: Mode>(
             continue;
         };
         let last = buf.chunks.len() - 1;
-        let face = if M::NEEDS_FACE {
+        let face = if faces {
             let f = face_normal(&buf.verts, v, u.mirrored);
             buf.chunks[last].faces.push(f);
             buf.chunks[last].faces.len() as u32 - 1
@@ -447,9 +454,11 @@ pub(crate) fn draw<M: Mode>(
         ],
         srgb: encoder(),
         skips: opts.skips,
-        skip_world: opts.skips.specialize_materials && lighting.all_directional(),
+        // The mirror term reads the position (its view vector).
+        skip_world: opts.skips.specialize_materials && lighting.all_directional() && !mirrors,
         predrawn: &predrawn,
         build,
+        faces,
     };
     let shared_lobe = objects
         .first()
@@ -683,7 +692,33 @@ mod tests {
             position: DVec3::new(-2.0, 1.0, 2.0),
             color: glam::Vec3::new(0.5, 0.4, 0.3),
         });
-        for (name, scene) in [("glossy sphere", glossy), ("mixed objects", mixed)] {
+        // Mirror terms, both fixes, one object without: the per-pixel
+        // environment, the bend and the faces it reads.
+        let mut mirrors = Scene::with_object(Object::new(uv_sphere(8, 4).unwrap()).with_material(
+            Material {
+                mirror: 0.8,
+                reflection_fix: crate::ReflectionFix::None,
+                ..Material::default()
+            },
+        ));
+        mirrors.objects.push(
+            Object::new(torus(24, 12).unwrap())
+                .with_model(DAffine3::from_translation(DVec3::new(0.3, -0.4, 0.5)))
+                .with_material(Material {
+                    mirror: 0.6,
+                    ks: 0.0,
+                    ..Material::default()
+                }),
+        );
+        mirrors.objects.push(
+            Object::new(icosphere(1).unwrap())
+                .with_model(DAffine3::from_translation(DVec3::new(-0.7, 0.5, 0.4))),
+        );
+        for (name, scene) in [
+            ("glossy sphere", glossy),
+            ("mixed objects", mixed),
+            ("mirrors", mirrors),
+        ] {
             for mode in [
                 Shading::Flat,
                 Shading::Gouraud,

@@ -355,6 +355,8 @@ pub(super) struct Stage<'a> {
     pub(super) near: f32,
     /// The build of the stages' loops.
     pub(super) build: Build,
+    /// Whether triangles keep their geometric normals ([`Ctx::faces`](super::Ctx)).
+    pub(super) faces: bool,
 }
 
 impl Stage<'_> {
@@ -444,6 +446,7 @@ impl Stage<'_> {
                     verts,
                     screen,
                     mirrored: u.mirrored,
+                    faces: self.faces,
                 };
                 triangles::<M>(self.build, &job, chunk);
             },
@@ -543,6 +546,7 @@ pub(super) struct SetupJob<'a> {
     verts: &'a [Vert],
     screen: &'a [Screen],
     mirrored: bool,
+    faces: bool,
 }
 
 builds! {
@@ -563,7 +567,7 @@ fn triangles_body<M: Mode>(job: &SetupJob, chunk: &mut Chunk) {
             chunk.to_clip.push((job.at.object, (job.first + k) as u32));
             continue;
         }
-        let face = if M::NEEDS_FACE {
+        let face = if job.faces {
             chunk.faces.push(face_normal(job.verts, v, job.mirrored));
             chunk.faces.len() as u32 - 1
         } else {
