@@ -65,6 +65,7 @@ pub fn crease_sheet(
         frame_ms: m.timing.median_ms,
         figures: Some(m.figures),
         error_map: Some(m.error_map),
+        below: None,
     };
     let c = Comparison {
         results: vec![
@@ -76,6 +77,7 @@ pub fn crease_sheet(
                 frame_ms: reference.timing.median_ms,
                 figures: None,
                 error_map: None,
+                below: None,
             },
         ],
         reference: Shading::Phong,
@@ -85,6 +87,7 @@ pub fn crease_sheet(
             .map(|o| o.mesh.triangles().len())
             .sum(),
         highlights: reference.highlights,
+        mark_below: false,
     };
     let mut notes = notes;
     notes.insert(

@@ -187,9 +187,11 @@ pub(crate) fn draw(
     let caster = RayCaster::new(scene, opts.width, opts.height)?;
     let lighting = Lighting::new(scene);
     let bg = scene.background.clamp(Vec3::ZERO, Vec3::ONE).as_dvec3();
+    let mirror = super::mirror::ReferenceMirror::new(scene)?;
     let frame = packet::Frame::new(
         &caster,
         &lighting,
+        &mirror,
         opts.reference_samples.max(1) as usize,
         bg,
         Build::detect(),

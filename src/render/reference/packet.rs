@@ -14,6 +14,7 @@ use glam::DVec3;
 
 use super::bounds::Bounds;
 use super::{shade_hit, RayCaster};
+use crate::render::mirror::ReferenceMirror;
 use crate::geometry::{Vec3Lanes, D8, LANES, M8};
 use crate::shade::lanes::{F8, V3};
 use crate::shade::{encode_srgb8, Lighting};
@@ -27,6 +28,8 @@ pub(super) const TILE: usize = 8;
 pub(super) struct Frame<'a> {
     caster: &'a RayCaster,
     lighting: &'a Lighting,
+    /// The one-bounce mirror term, per lane after the local shading.
+    mirror: &'a ReferenceMirror,
     bounds: Bounds,
     /// Samples per pixel along each axis.
     n: usize,
@@ -48,6 +51,7 @@ impl<'a> Frame<'a> {
     pub(super) fn new(
         caster: &'a RayCaster,
         lighting: &'a Lighting,
+        mirror: &'a ReferenceMirror,
         n: usize,
         background: DVec3,
         build: Build,
@@ -84,6 +88,7 @@ impl<'a> Frame<'a> {
         Frame {
             caster,
             lighting,
+            mirror,
             bounds: Bounds::new(caster),
             n,
             width,
@@ -243,11 +248,22 @@ impl<'a> Frame<'a> {
                 V3::new(f8(dir.x), f8(dir.y), f8(dir.z)),
             );
             let wide = |a: F8| D8(a.0.map(|x| x as f64));
-            let c = Vec3Lanes {
+            let mut c = Vec3Lanes {
                 x: wide(c.x),
                 y: wide(c.y),
                 z: wide(c.z),
             };
+            if self.mirror.active() {
+                // The bounce is a ray of its own per sample: lane by lane.
+                let lane = |v: &Vec3Lanes, i: usize| DVec3::new(v.x.0[i], v.y.0[i], v.z.0[i]);
+                for i in (0..LANES).filter(|&i| mine.at(i)) {
+                    let local = lane(&c, i).as_vec3();
+                    let m = self
+                        .mirror
+                        .add(k as usize, lane(&point, i), lane(&normal, i), local);
+                    (c.x.0[i], c.y.0[i], c.z.0[i]) = (m.x as f64, m.y as f64, m.z as f64);
+                }
+            }
             colour = Vec3Lanes::select(mine, &c, &colour);
         }
         (colour, hits)
