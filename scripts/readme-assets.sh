@@ -35,7 +35,7 @@ MODELS=${SHADELAB_MESHES:-$ROOT/../shared/meshes}/models
 if [[ -f $MODELS/suzanne.obj ]]; then
   echo "== crease sheet (Suzanne, 30 degrees)"
   "$BIN" crease --mesh "$MODELS/suzanne.obj" --crease 30 --width 384 --height 384 \
-      --eye 0,0.4,3.2 --light-dir 1,1,2 -o assets/crease.png
+      --target -2.49,1.25,4.1 --eye -2.49,1.9,8.6 --light-dir 1,1,2 -o assets/crease.png
 else
   echo "(no $MODELS/suzanne.obj: assets/crease.png left as it is)"
 fi

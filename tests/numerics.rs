@@ -1283,6 +1283,7 @@ fn shininess_extremes_and_grazing_light_follow_the_equation() {
             ks: 0.4,
             shininess,
             specular: SpecularModel::Phong,
+            ..Material::default()
         };
         let params = SurfaceParams::new(&m);
         let mut dirs = Vec::new();
@@ -1362,6 +1363,7 @@ fn grazing_light_and_extreme_shininess_render_without_nan() {
                         ks: 0.3,
                         shininess,
                         specular,
+                        ..Material::default()
                     };
                     let scene = Scene {
                         lights: vec![Light::Directional {

@@ -227,6 +227,7 @@ fn material(rng: &mut Rng) -> Material {
         } else {
             SpecularModel::Blinn
         },
+        ..Material::default()
     }
 }
 

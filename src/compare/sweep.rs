@@ -431,8 +431,9 @@ impl Sweep {
         if let Some(f) = floor(|f| f.rmse) {
             notes.push(format!(
                 "Sampling floor ({f:.2} levels RMSE): the true surface ray-cast once per pixel centre, as the rasterizer \
-                 samples, against the {0}x{0}-sample reference. No mesh gets below it without anti-aliasing: it is the \
-                 silhouette pixels, which the reference blends with the background.",
+                 samples, against the {0}x{0}-sample reference: the error of exact geometry without anti-aliasing, all of it \
+                 in the silhouette pixels, which the reference blends with the background. A mesh near it is limited by \
+                 aliasing, not shading (one slightly larger than the surface can even score a little lower).",
                 o.reference_samples
             ));
         }

@@ -11,7 +11,7 @@ use shadelab::Shading;
 use super::{options, say, scene_line};
 use crate::cli::args::{check_output, SceneArgs};
 
-pub(super) const AFTER_HELP: &str = "Renders the mesh with Phong shading twice, once with every vertex normal averaged over\nits faces and once with the normals split at the crease angle (--crease, default 30),\nbeside flat shading, on one sheet; the split render is the sheet's reference.\nVertex normals are estimated (--vertex-normals, default angle): a file's own are not used.\n\nExamples:\n  shadelab crease --mesh ../shared/meshes/models/suzanne.obj --eye 0,0.5,3.5\n  shadelab crease --mesh cube --crease 30 -o cube-crease.png\n  shadelab crease --mesh spot_triangulated.obj --crease 45 --eye 1.5,0.8,2 --target 0,0.3,0";
+pub(super) const AFTER_HELP: &str = "Renders the mesh with Phong shading twice, once with every vertex normal averaged over\nits faces and once with the normals split at the crease angle (--crease, default 30),\nbeside flat shading, on one sheet; the split render is the sheet's reference.\nVertex normals are estimated (--vertex-normals, default angle): a file's own are not used.\n\nExamples:\n  shadelab crease --mesh ../shared/meshes/models/suzanne.obj --target -2.49,1.25,4.1 --eye -2.49,1.9,8.6\n  shadelab crease --mesh cube --crease 30 -o cube-crease.png\n  shadelab crease --mesh spot_triangulated.obj --crease 45 --eye 1.5,0.8,2 --target 0,0.3,0";
 
 /// `crease` options.
 #[derive(Debug, Args)]

@@ -136,7 +136,7 @@ pub(super) fn summary(s: &Sweep) -> Vec<String> {
     for f in s.floors.iter().flatten() {
         out.push(format!(
             "sampling floor: the true surface sampled once per pixel centre scores rmse {:.2}, interior {:.3}: \
-             no mesh gets below it without anti-aliasing",
+             the error of exact geometry without anti-aliasing (a mesh near it is limited by silhouette aliasing)",
             f.rmse, f.interior_rmse
         ));
     }

@@ -130,12 +130,24 @@ pub(super) fn fragment<M: Mode, R: Real, const LOBE: u8>(
         M::fragment::<R, LOBE>(ctx.lighting, o, v, face)
     };
     match &o.mirror {
-        Some(m) if M::PER_PIXEL => {
-            let (p, n) = M::surface(o, v, face);
-            add_clamped(c, mirror_lanes(m, o.eye_world, p, n, face))
-        }
+        Some(m) if M::PER_PIXEL => with_mirror::<M, R>(o, m, v, face, c),
         _ => c,
     }
+}
+
+/// `c` with the mirror term added. Kept out of line: inlined, the untaken
+/// term's code crowds the fragment's registers and costs every frame
+/// without a mirror (29 % more instructions per Phong frame, callgrind).
+#[inline(never)]
+fn with_mirror<M: Mode, R: Real>(
+    o: &ObjectUniforms,
+    m: &crate::shade::mirror::MirrorParams,
+    v: &[R; MAX_VARYINGS],
+    face: V3<R>,
+    c: V3<R>,
+) -> V3<R> {
+    let (p, n) = M::surface(o, v, face);
+    add_clamped(c, mirror_lanes(m, o.eye_world, p, n, face))
 }
 
 /// Shades eight neighbouring pixels of a row from their depth keys into
