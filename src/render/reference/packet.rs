@@ -14,8 +14,8 @@ use glam::DVec3;
 
 use super::bounds::Bounds;
 use super::{shade_hit, RayCaster};
-use crate::render::mirror::ReferenceMirror;
 use crate::geometry::{Vec3Lanes, D8, LANES, M8};
+use crate::render::mirror::ReferenceMirror;
 use crate::shade::lanes::{F8, V3};
 use crate::shade::{encode_srgb8, Lighting};
 use crate::simd::{builds, Build};
