@@ -15,7 +15,7 @@
 //!           + mirror · E(2(n·v)n − v)                          (only where mirror > 0)
 //! ```
 //!
-//! `E` is the procedural [`environment`] (sky, ground, sun); see the
+//! `E` is the procedural [`environment()`] (sky, ground, sun); see the
 //! mirror term's own module for what happens where the reflected
 //! direction points below the triangle (`--reflection-fix`).
 //!
