@@ -231,7 +231,11 @@ impl D8 {
     /// The finite lanes.
     #[inline(always)]
     pub(crate) fn finite(self) -> M8 {
-        self.abs().lt(D8::splat(f64::INFINITY))
+        // `x − x` is 0 exactly for finite `x` and NaN for ±∞ and NaN. The
+        // same mask as `|x| < ∞`, but float operations: LLVM turns that
+        // test into integer compares of the bits, which it does lane by
+        // lane (measured: eight scalar compares per use in the AVX-512 build).
+        (self - self).eq(D8::splat(0.0))
     }
     /// Lane-wise `as f32` (rounding to nearest).
     #[inline(always)]
@@ -426,7 +430,7 @@ fn sphere_lanes(ray: &CentredLanes, t_min: f64) -> D8 {
     let h2 = D8::splat(1.0) - ray.c.dot(&ray.c);
     let meets = h2.ge(D8::splat(0.0));
     let h = meets.select(h2.sqrt(), D8::splat(0.0));
-    let t0 = (ray.s_c + -h) / ray.len;
+    let t0 = (ray.s_c + -h) * ray.inv_len;
     let near = meets & after(t0);
     let out = near.select(t0, D8::splat(f64::INFINITY));
     // The far side, for rays that start inside (rare: only then).
@@ -434,7 +438,7 @@ fn sphere_lanes(ray: &CentredLanes, t_min: f64) -> D8 {
     if !inside.any() {
         return out;
     }
-    let t1 = (ray.s_c + h) / ray.len;
+    let t1 = (ray.s_c + h) * ray.inv_len;
     (inside & after(t1)).select(t1, out)
 }
 
@@ -476,6 +480,7 @@ struct CentredLanes {
     u: Vec3Lanes,
     s_c: D8,
     len: D8,
+    inv_len: D8,
 }
 
 impl CentredLanes {
@@ -488,7 +493,8 @@ impl CentredLanes {
             return None;
         }
         let len = a.sqrt();
-        let u = d.scale(D8::splat(1.0) / len);
+        let inv_len = D8::splat(1.0) / len;
+        let u = d.scale(inv_len);
         let o = Vec3Lanes::splat(o);
         let s_c = -o.dot(&u);
         let c = o.add(&u.scale(s_c));
@@ -498,6 +504,7 @@ impl CentredLanes {
             u,
             s_c: s_c + e,
             len,
+            inv_len,
         })
     }
 
@@ -508,13 +515,14 @@ impl CentredLanes {
             u: self.u.lane(i),
             s_c: self.s_c.0[i],
             len: self.len.0[i],
+            inv_len: self.inv_len.0[i],
         }
     }
 }
 
 /// A ray `o + t·d` rewritten about its point `c` closest to the origin:
 /// `o + t·d = c + s·u` with `u` unit, `c ⊥ u` (to rounding of `c`) and
-/// `t = (s_c + s) / len`. Near the object everything is then of the
+/// `t = (s_c + s) / len` (computed as `(s_c + s)·(1/len)`). Near the object everything is then of the
 /// object's size, whatever the distance of `o`: `c` carries the rounding
 /// of the projection, about ε·|o|, which is also the precision of the
 /// ray's own points `o + t·d` there.
@@ -526,6 +534,8 @@ struct CentredRay {
     u: DVec3,
     s_c: f64,
     len: f64,
+    /// `1 / len`.
+    inv_len: f64,
 }
 
 impl CentredRay {
@@ -534,11 +544,13 @@ impl CentredRay {
         let a = d.length_squared();
         // In this range |d|² neither overflows nor underflows; beyond it
         // (or for a NaN) `d` is rescaled first.
-        let (u, len) = if a > 1e-200 && a < 1e200 {
+        let (u, len, inv_len) = if a > 1e-200 && a < 1e200 {
             let len = a.sqrt();
-            (d * len.recip(), len)
+            let inv_len = len.recip();
+            (d * inv_len, len, inv_len)
         } else {
-            unit_scaled(d)?
+            let (u, len) = unit_scaled(d)?;
+            (u, len, len.recip())
         };
         let mut s_c = -o.dot(u);
         let mut c = o + s_c * u;
@@ -548,12 +560,20 @@ impl CentredRay {
         let e = -c.dot(u);
         s_c += e;
         c += e * u;
-        Some(CentredRay { c, u, s_c, len })
+        Some(CentredRay {
+            c,
+            u,
+            s_c,
+            len,
+            inv_len,
+        })
     }
 
     /// The ray parameter `t` of the point `c + s·u`.
     fn t_at(&self, s: f64) -> f64 {
-        (self.s_c + s) / self.len
+        // A product, not a quotient: the reciprocal is the one `u` took,
+        // and a division per hit was a sixth of the sphere's packet.
+        (self.s_c + s) * self.inv_len
     }
 
     /// The offset `s` of the point at ray parameter `t`.

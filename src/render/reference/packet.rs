@@ -39,8 +39,6 @@ pub(super) struct Frame<'a> {
     cols: [Vec<f64>; 3],
     /// Per sample row `y·n + sy`: `row(y + (sy + ½)/n)`.
     rows: Vec<f64>,
-    /// The pixel of each sample of a tile's row, `k / n`.
-    pixel_of: [u8; TILE * 16],
     background: DVec3,
     /// A pixel that no sample hits.
     background_pixel: [u8; 4],
@@ -94,7 +92,6 @@ impl<'a> Frame<'a> {
             width,
             cols,
             rows,
-            pixel_of: std::array::from_fn(|k| (k / n) as u8),
             background,
             background_pixel: [encode_srgb8(c.x), encode_srgb8(c.y), encode_srgb8(c.z), 255],
             build,
@@ -123,6 +120,10 @@ impl<'a> Frame<'a> {
     ) {
         let w = self.width;
         let rows = rgba.len() / (4 * w);
+        // Once per band: clearing it per row of a tile cost more than the
+        // sums it serves. Stale samples are only read for pixels past a
+        // tile's width, which are dropped.
+        let mut row = SampleRow::default();
         for x0 in (0..w).step_by(TILE) {
             let tw = TILE.min(w - x0);
             let rect = [x0, y0, x0 + tw, y0 + rows].map(|v| v as f64);
@@ -130,14 +131,14 @@ impl<'a> Frame<'a> {
             for r in 0..rows {
                 let px = r * w + x0;
                 let out = &mut rgba[4 * px..4 * (px + tw)];
-                let mut hit = [false; TILE];
-                if candidates.is_empty() {
+                let hit = if candidates.is_empty() {
                     for p in out.chunks_exact_mut(4) {
                         p.copy_from_slice(&self.background_pixel);
                     }
+                    [false; TILE]
                 } else {
-                    self.pixel_row(x0, tw, y0 + r, candidates, out, &mut hit);
-                }
+                    self.pixel_row(x0, tw, y0 + r, candidates, out, &mut row)
+                };
                 if let Some(cov) = covered.as_deref_mut() {
                     cov[px..px + tw].copy_from_slice(&hit[..tw]);
                 }
@@ -145,8 +146,8 @@ impl<'a> Frame<'a> {
         }
     }
 
-    /// The `tw` pixels from `(x0, y)` into `out`, and which of them any
-    /// sample hits into `hit`.
+    /// The `tw` pixels from `(x0, y)` into `out`; returns which of them
+    /// any sample hits. `row` is scratch.
     #[inline(always)]
     fn pixel_row(
         &self,
@@ -155,11 +156,14 @@ impl<'a> Frame<'a> {
         y: usize,
         candidates: &[usize],
         out: &mut [u8],
-        hit: &mut [bool; TILE],
-    ) {
+        row: &mut SampleRow,
+    ) -> [bool; TILE] {
         let n = self.n;
         let (_, up, _) = self.caster.basis;
-        let mut sum = [DVec3::ZERO; TILE];
+        // Per pixel, the sum of its samples' colours by component, and
+        // whether any sample hit.
+        let mut sum = [[0.0f64; TILE]; 3];
+        let mut any = [0u64; TILE];
         let samples = tw * n;
         let first = x0 * n;
         for sy in 0..n {
@@ -175,18 +179,24 @@ impl<'a> Frame<'a> {
                 };
                 let (colour, hits) = self.packet(&dir, candidates);
                 let c = Vec3Lanes::select(hits, &colour, &Vec3Lanes::splat(self.background));
-                // The samples of a pixel, in order.
-                for i in 0..LANES.min(samples - p0) {
-                    let px = self.pixel_of[p0 + i] as usize;
-                    hit[px] |= hits.at(i);
-                    sum[px] += c.lane(i);
-                }
+                row.c[0][p0..p0 + LANES].copy_from_slice(&c.x.0);
+                row.c[1][p0..p0 + LANES].copy_from_slice(&c.y.0);
+                row.c[2][p0..p0 + LANES].copy_from_slice(&c.z.0);
+                row.hit[p0..p0 + LANES].copy_from_slice(&hits.0);
+            }
+            // The samples of a pixel, in order; eight pixels at a time
+            // (those past `tw` read padding and are dropped).
+            match n {
+                4 => row.add_to::<4>(&mut sum, &mut any),
+                _ => row.add_to_n(n, &mut sum, &mut any),
             }
         }
         for (px, p) in out.chunks_exact_mut(4).enumerate() {
-            let c = (sum[px] / (n * n) as f64).as_vec3();
+            let s = DVec3::new(sum[0][px], sum[1][px], sum[2][px]);
+            let c = (s / (n * n) as f64).as_vec3();
             p.copy_from_slice(&[encode_srgb8(c.x), encode_srgb8(c.y), encode_srgb8(c.z), 255]);
         }
+        any.map(|a| a != 0)
     }
 
     /// The colours of eight rays with world directions `dir` (in `f64`, as
@@ -267,6 +277,67 @@ impl<'a> Frame<'a> {
             colour = Vec3Lanes::select(mine, &c, &colour);
         }
         (colour, hits)
+    }
+}
+
+/// Samples along one row of a tile, [`LANES`] past the last for the
+/// packets' padding lanes.
+const ROW: usize = TILE * MAX_SAMPLES + LANES;
+
+/// The most samples per pixel along an axis.
+const MAX_SAMPLES: usize = 16;
+
+/// One row of a tile's samples, by sample: colour (the background where
+/// missed) and hit mask.
+struct SampleRow {
+    c: [[f64; ROW]; 3],
+    hit: [u64; ROW],
+}
+
+impl Default for SampleRow {
+    fn default() -> Self {
+        SampleRow {
+            c: [[0.0; ROW]; 3],
+            hit: [0; ROW],
+        }
+    }
+}
+
+impl SampleRow {
+    /// Adds each pixel's `N` samples of this row to its sums, in sample
+    /// order (the order of the per-sample loop, so the same bits). With `N`
+    /// known the loop over pixels becomes vector code.
+    #[inline(always)]
+    fn add_to<const N: usize>(&self, sum: &mut [[f64; TILE]; 3], any: &mut [u64; TILE]) {
+        for (s, c) in sum.iter_mut().zip(&self.c) {
+            for (px, a) in s.iter_mut().enumerate() {
+                for sx in 0..N {
+                    *a += c[px * N + sx];
+                }
+            }
+        }
+        for (px, a) in any.iter_mut().enumerate() {
+            for sx in 0..N {
+                *a |= self.hit[px * N + sx];
+            }
+        }
+    }
+
+    /// [`add_to`](Self::add_to) for any `n`.
+    #[inline(always)]
+    fn add_to_n(&self, n: usize, sum: &mut [[f64; TILE]; 3], any: &mut [u64; TILE]) {
+        for (s, c) in sum.iter_mut().zip(&self.c) {
+            for (px, a) in s.iter_mut().enumerate() {
+                for sx in 0..n {
+                    *a += c[px * n + sx];
+                }
+            }
+        }
+        for (px, a) in any.iter_mut().enumerate() {
+            for sx in 0..n {
+                *a |= self.hit[px * n + sx];
+            }
+        }
     }
 }
 
