@@ -1,9 +1,11 @@
 #!/usr/bin/env bash
-# Side-by-side frame times: shadelab vs Mesa llvmpipe (glref) vs euc (eucref),
-# in one run, interleaved, on the same machine.
+# Side-by-side frame times: shadelab vs Mesa llvmpipe (OpenGL) vs the euc
+# crate, in one run, interleaved, on the same machine. The peers are the
+# project's own harnesses in benches/peers, built here.
 #
 # usage: scripts/bench.sh [--quick] [--repeats R] [--frames N] [--warmup N]
 #                         [--only main,tris,res,skips,reference] [--no-peers]
+#                         [--shared-peers]
 #                         [--baseline COMMIT] [--ref-frames N] [--ref-warmup N]
 #                         [--out FILE.md] [--results FILE.jsonl] [--scratch DIR]
 #
@@ -11,7 +13,9 @@
 #   --repeats R    runs of every configuration, interleaved A B C A B C … [3]
 #   --frames N     timed frames per run [20];  --warmup N  untimed frames [3]
 #   --only LIST    sections to run (comma-separated) [main,tris,res,skips,reference]
-#   --no-peers     shadelab only, even if ../shared/tools exists
+#   --no-peers     shadelab only
+#   --shared-peers ../shared/tools/{glref,eucref} instead of benches/peers
+#                  (the harnesses the own peers were cross-checked against)
 #   --baseline C   also build commit C (in a temporary git worktree, with
 #                  this tree's target dir, binary kept in target/bench-baseline/)
 #                  and time it in the reference section, interleaved with
@@ -21,9 +25,17 @@
 #   --results FILE raw JSON lines [target/bench/results-DATE.jsonl]
 #   --scratch DIR  peer builds, OBJs, scene files [target/bench-scratch]
 #
-# Environment: GLREF=/path/to/glref and EUCREF=/path/to/eucref use prebuilt
-# peers instead of building copies of ../shared/tools/{glref,eucref};
-# BENCH_SHARED=DIR replaces ../shared (tools/ and meshes/).
+# Peers: benches/peers/gl (C; llvmpipe through EGL and OpenGL 3.3 core;
+# Debian: gcc make libegl-dev libgl-dev libopengl-dev libgl1-mesa-dri
+# libegl-mesa0) and benches/peers/euc (Rust, euc 0.5.3, fetched by cargo),
+# built into target/bench-scratch/peers and target/peers. A peer that
+# cannot be built or run is left out with a note; shadelab runs anyway.
+# The sphere OBJs come from `shadelab mesh`; the bunny of case (d) from
+# ../shared/meshes (skipped when absent).
+#
+# Environment: GLREF=/path/to/glpeer and EUCREF=/path/to/eucpeer use prebuilt
+# peers (glref/eucref work too); BENCH_SHARED=DIR replaces ../shared
+# (meshes/, and tools/ for --shared-peers).
 #
 # Sections:
 #   main   (a) 1920x1080 sphere:256x128 phong, (b) gouraud, (c) 1920x1080
@@ -48,6 +60,7 @@ FRAMES=20
 WARMUP=3
 ONLY=main,tris,res,skips,reference
 PEERS=1
+SHARED_PEERS=0
 BASELINE=
 REF_FRAMES=5
 REF_WARMUP=1
@@ -71,6 +84,7 @@ while [[ $# -gt 0 ]]; do
     --warmup) need_arg "$@"; WARMUP=$2; shift 2 ;;
     --only) need_arg "$@"; ONLY=$2; shift 2 ;;
     --no-peers) PEERS=0; shift ;;
+    --shared-peers) SHARED_PEERS=1; shift ;;
     --baseline) need_arg "$@"; BASELINE=$2; shift 2 ;;
     --ref-frames) need_arg "$@"; REF_FRAMES=$2; shift 2 ;;
     --ref-warmup) need_arg "$@"; REF_WARMUP=$2; shift 2 ;;
@@ -159,50 +173,82 @@ SHADELAB=$ROOT/target/release/shadelab
 SHARED=${BENCH_SHARED:-$ROOT/../shared}
 GLREF=${GLREF:-}
 EUCREF=${EUCREF:-}
-UVSPHERE=
-if [[ $PEERS == 1 ]]; then
-    if [[ -z $GLREF || -z $EUCREF ]]; then
-        if [[ -d $SHARED/tools ]]; then
-            mkdir -p "$SCRATCH/peers"
-            for t in glref eucref; do
-                [[ -d $SHARED/tools/$t ]] || continue
-                # cp -a keeps mtimes, so make/cargo rebuild only on change;
-                # the originals are read-only.
-                chmod -R u+w "$SCRATCH/peers/$t" 2>/dev/null || true
-                cp -a "$SHARED/tools/$t" "$SCRATCH/peers/"
-                chmod -R u+w "$SCRATCH/peers/$t"
-            done
-            if [[ -z $GLREF && -d $SCRATCH/peers/glref ]]; then
-                echo "== building glref (llvmpipe) from ../shared/tools/glref in $SCRATCH/peers" >&2
-                if make -s -C "$SCRATCH/peers/glref" >"$LOGDIR/glref-build.log" 2>&1; then
-                    GLREF=$SCRATCH/peers/glref/glref
-                else
-                    echo "bench.sh: glref build failed (see $LOGDIR/glref-build.log); skipping llvmpipe" >&2
-                fi
-            fi
-            if [[ -z $EUCREF && -d $SCRATCH/peers/eucref ]]; then
-                echo "== building eucref (euc) from ../shared/tools/eucref in $SCRATCH/peers" >&2
-                if (cd "$SCRATCH/peers/eucref" && cargo build --release --quiet) \
-                    >"$LOGDIR/eucref-build.log" 2>&1; then
-                    EUCREF=$SCRATCH/peers/eucref/target/release/eucref
-                else
-                    echo "bench.sh: eucref build failed (see $LOGDIR/eucref-build.log); skipping euc" >&2
-                fi
-            fi
+GL_PKGS="gcc make libegl-dev libgl-dev libopengl-dev libgl1-mesa-dri libegl-mesa0"
+PEER_DIR=$SCRATCH/peers
+# The project's own peers (benches/peers): glpeer (C, llvmpipe through
+# EGL + OpenGL 3.3 core) and eucpeer (Rust, euc 0.5.3, its own workspace,
+# built into target/peers). A peer that cannot be built is left out with
+# a note of what it needs; shadelab still runs.
+build_own_peers() {
+    mkdir -p "$PEER_DIR"
+    if [[ -z $GLREF ]]; then
+        echo "== building benches/peers/gl (llvmpipe) into $PEER_DIR" >&2
+        local missing=
+        for t in gcc make; do command -v "$t" >/dev/null || missing+=" $t"; done
+        if [[ -z $missing ]] &&
+            ! printf '#include <EGL/egl.h>\n#include <EGL/eglext.h>\n#include <GL/glcorearb.h>\n' |
+            gcc -E -x c - >/dev/null 2>&1; then
+            missing=" the EGL/GL headers"
+        fi
+        if [[ -n $missing ]]; then
+            echo "bench.sh: no llvmpipe peer: missing$missing; on Debian: apt-get install $GL_PKGS" >&2
+        elif make -s -C "$ROOT/benches/peers/gl" O="$PEER_DIR" >"$LOGDIR/glpeer-build.log" 2>&1; then
+            GLREF=$PEER_DIR/glpeer
         else
-            echo "== ../shared/tools is missing: no peers (llvmpipe, euc); shadelab only" >&2
+            echo "bench.sh: benches/peers/gl failed to build (log: $LOGDIR/glpeer-build.log);" \
+                "it needs $GL_PKGS; skipping llvmpipe" >&2
         fi
     fi
-    for f in "$SCRATCH/peers/glref/uvsphere.py" "$SHARED/tools/glref/uvsphere.py" \
-        "$(dirname "${GLREF:-/nonexistent}")/uvsphere.py"; do
-        if [[ -f $f ]]; then
-            UVSPHERE=$f
-            break
+    if [[ -z $EUCREF ]]; then
+        echo "== building benches/peers/euc (euc 0.5.3) into target/peers" >&2
+        if CARGO_INCREMENTAL=0 cargo build --release --locked --quiet \
+            --manifest-path "$ROOT/benches/peers/euc/Cargo.toml" \
+            --target-dir "$ROOT/target/peers" >"$LOGDIR/eucpeer-build.log" 2>&1; then
+            EUCREF=$ROOT/target/peers/release/eucpeer
+        else
+            tail -n 5 "$LOGDIR/eucpeer-build.log" | sed 's/^/    /' >&2
+            echo "bench.sh: benches/peers/euc failed to build (log: $LOGDIR/eucpeer-build.log;" \
+                "the first build fetches euc from crates.io); skipping euc" >&2
         fi
+    fi
+}
+# ../shared/tools/{glref,eucref}, the harnesses the own peers were
+# cross-checked against: copied to the scratch dir and built there.
+build_shared_peers() {
+    if [[ ! -d $SHARED/tools ]]; then
+        echo "bench.sh: --shared-peers: $SHARED/tools is missing; no peers" >&2
+        return
+    fi
+    mkdir -p "$PEER_DIR"
+    for t in glref eucref; do
+        [[ -d $SHARED/tools/$t ]] || continue
+        # cp -a keeps mtimes, so make/cargo rebuild only on change;
+        # the originals are read-only.
+        chmod -R u+w "$PEER_DIR/$t" 2>/dev/null || true
+        cp -a "$SHARED/tools/$t" "$PEER_DIR/"
+        chmod -R u+w "$PEER_DIR/$t"
     done
-    if [[ -n $GLREF || -n $EUCREF ]] && [[ -z $UVSPHERE ]]; then
-        echo "bench.sh: uvsphere.py not found: no sphere OBJs, so no peers" >&2
-        GLREF= EUCREF=
+    if [[ -z $GLREF && -d $PEER_DIR/glref ]]; then
+        echo "== building glref (llvmpipe) from $SHARED/tools/glref in $PEER_DIR" >&2
+        if make -s -C "$PEER_DIR/glref" >"$LOGDIR/glref-build.log" 2>&1; then
+            GLREF=$PEER_DIR/glref/glref
+        else
+            echo "bench.sh: glref build failed (see $LOGDIR/glref-build.log); skipping llvmpipe" >&2
+        fi
+    fi
+    if [[ -z $EUCREF && -d $PEER_DIR/eucref ]]; then
+        echo "== building eucref (euc) from $SHARED/tools/eucref in $PEER_DIR" >&2
+        if (cd "$PEER_DIR/eucref" && cargo build --release --quiet) \
+            >"$LOGDIR/eucref-build.log" 2>&1; then
+            EUCREF=$PEER_DIR/eucref/target/release/eucref
+        else
+            echo "bench.sh: eucref build failed (see $LOGDIR/eucref-build.log); skipping euc" >&2
+        fi
+    fi
+}
+if [[ $PEERS == 1 ]]; then
+    if [[ -z $GLREF || -z $EUCREF ]]; then
+        if [[ $SHARED_PEERS == 1 ]]; then build_shared_peers; else build_own_peers; fi
     fi
 else
     GLREF= EUCREF=
@@ -214,8 +260,6 @@ for v in GLREF EUCREF; do
         printf -v "$v" ''
     fi
 done
-echo "== peers: llvmpipe ${GLREF:-(none)}, euc ${EUCREF:-(none)}" >&2
-
 BUNNY=$SHARED/meshes/models/stanford-bunny/stanford-bunny.obj
 [[ -f $BUNNY ]] || {
     BUNNY=
@@ -223,11 +267,13 @@ BUNNY=$SHARED/meshes/models/stanford-bunny/stanford-bunny.obj
 }
 
 # ---------------------------------------------------------------- inputs
+# The peers read OBJs: shadelab writes its own sphere:SxR (same vertices,
+# normals and triangle order as the built-in mesh it renders).
 sphere_obj() { # S R -> path of the OBJ (generated once, cached)
     local f=$SCRATCH/sphere$1x$2.obj
     if [[ ! -s $f ]]; then
-        python3 "$UVSPHERE" "$1" "$2" "$f.tmp" >/dev/null 2>&1 || die "uvsphere.py $1 $2 failed"
-        mv "$f.tmp" "$f"
+        "$SHADELAB" mesh --mesh "sphere:$1x$2" -o "$f" >"$LOGDIR/mesh.log" 2>&1 ||
+            die "shadelab mesh --mesh sphere:$1x$2 failed (log: $LOGDIR/mesh.log)"
     fi
     echo "$f"
 }
@@ -248,6 +294,17 @@ scene_toml() { # NAME ORDER(one|b2f|f2b) -> ten (or one) overlapping spheres
     } >"$f"
     echo "$f"
 }
+
+# A built llvmpipe peer still needs Mesa's EGL and llvmpipe at run time:
+# one tiny frame tells.
+if [[ -n $GLREF ]] && ! "$GLREF" --require-llvmpipe --obj "$(sphere_obj 16 8)" --frames 1 --warmup 0 \
+    >/dev/null 2>"$LOGDIR/llvmpipe-probe.log"; then
+    tail -n 3 "$LOGDIR/llvmpipe-probe.log" | sed 's/^/    /' >&2
+    echo "bench.sh: $GLREF does not run on llvmpipe here (Debian: apt-get install libegl-mesa0" \
+        "libgl1-mesa-dri); skipping llvmpipe" >&2
+    GLREF=
+fi
+echo "== peers: llvmpipe ${GLREF:-(none)}, euc ${EUCREF:-(none)}" >&2
 
 # ---------------------------------------------------------------- runner
 N_RUN=0
