@@ -6,7 +6,7 @@ usage: crosscheck.py --gl OWN OTHER --euc OWN OTHER --case NAME:MODE:WxH:OBJ[:EY
 
 For every case: one image from each of the four programs (PPM or PNG, by
 --out's extension), compared pixel for pixel (own vs other); then R rounds of
-timed runs, interleaved own, other, own, other ... (llvmpipe with
+timed runs, interleaved own, other, other, own ... (llvmpipe with
 LP_NUM_THREADS=1 and 2, euc with 1 thread), and a markdown table of the
 median over the rounds of each run's median frame, with the spread
 (max - min) / median. python3 stdlib only (PNG decoding through zlib).
@@ -150,8 +150,10 @@ def main(argv):
         dgl = diff(img["llvmpipe own"], img["llvmpipe shared"])
         deuc = diff(img["euc own"], img["euc shared"])
         ms = {}
-        for _ in range(repeats):
-            for label, exe, t in tools:
+        for r in range(repeats):
+            # ABBA: odd rounds run the other build of each pair first.
+            order = tools if r % 2 == 0 else [tools[i ^ 1] for i in range(len(tools))]
+            for label, exe, t in order:
                 loads.append(os.getloadavg()[0])
                 extra = ["--threads", "1"] if label.startswith("euc") else []
                 ms.setdefault((label, t), []).append(
