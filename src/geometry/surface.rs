@@ -230,6 +230,8 @@ impl D8 {
     d8_compare!(eq, ==);
     /// The finite lanes.
     #[inline(always)]
+    // `x − x` is the point: it is not 0 for every `x`.
+    #[allow(clippy::eq_op)]
     pub(crate) fn finite(self) -> M8 {
         // `x − x` is 0 exactly for finite `x` and NaN for ±∞ and NaN. The
         // same mask as `|x| < ∞`, but float operations: LLVM turns that
