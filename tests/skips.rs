@@ -2,7 +2,7 @@
 //! work (where the frame statistics can show it).
 
 use glam::{DAffine3, DQuat, DVec3};
-use shadelab::geometry::{cube, icosphere, plane, torus, uv_sphere};
+use shadelab::geometry::{cube, icosphere, plane, torus, uv_sphere, Mesh};
 use shadelab::scene::file::SceneFile;
 use shadelab::{Light, Material, Object, RenderOptions, Renderer, Scene, Shading, Skips};
 
@@ -100,6 +100,37 @@ fn far_spheres() -> Scene {
     s
 }
 
+/// Ten unit spheres on the view axis at z = −9·gap, …, −gap, 0 merged
+/// into one mesh, the farthest's triangles first (drawn back to front):
+/// `k·n` added to the indices of the `k`-th copy, its positions moved by
+/// z (exactly, for the nearest at z = 0). Each copy spans several setup
+/// chunks of 4096 triangles.
+fn merged_spheres(segments: u32, rings: u32, gap: f32) -> Mesh {
+    let one = uv_sphere(segments, rings).unwrap();
+    let n = one.positions().len() as u32;
+    let (mut p, mut nrm, mut t) = (Vec::new(), Vec::new(), Vec::new());
+    for k in 0..10 {
+        let z = gap * (k as f32 - 9.0);
+        p.extend(
+            one.positions()
+                .iter()
+                .map(|q| *q + glam::Vec3::new(0.0, 0.0, z)),
+        );
+        nrm.extend_from_slice(one.normals());
+        t.extend(one.triangles().iter().map(|f| f.map(|i| i + k * n)));
+    }
+    Mesh::new("ten merged spheres", p, nrm, t).unwrap()
+}
+
+/// [`merged_spheres`] of 16k triangles each, two apart: the chunks, each
+/// a quarter of a sphere, then lie in the front one's shadow (a bench
+/// sphere of 65k triangles, one apart, has a sixteenth in a chunk).
+fn merged_scene() -> Scene {
+    let mut s = Scene::with_object(Object::new(merged_spheres(128, 64, 2.0)));
+    s.camera.far = 30.0;
+    s
+}
+
 fn scenes() -> Vec<(&'static str, Scene)> {
     let mut v = vec![
         (
@@ -172,6 +203,7 @@ fn scenes() -> Vec<(&'static str, Scene)> {
     v.push(("spheres peeking out behind one", peeking()));
     v.push(("facing quads 1e-4 apart, far/near 1e6", facing_quads()));
     v.push(("ten spheres by the far plane, far/near 1e6", far_spheres()));
+    v.push(("ten spheres in one mesh, back to front", merged_scene()));
     v.push((
         "open plane",
         Scene::with_object(Object::new(plane().unwrap()).with_trs(
@@ -451,4 +483,86 @@ fn hidden_objects_hide_by_the_far_plane_of_a_deep_range() {
         },
     );
     assert!(img == img_off);
+}
+
+#[test]
+fn hidden_layers_of_one_mesh_cost_no_triangles() {
+    // The nearest sphere hides the nine behind it, in the same mesh: the
+    // image is that sphere's alone (its vertices are the same), with every
+    // skip, without any, in every build and on one thread or two.
+    let merged = merged_scene();
+    let mut one = Scene::with_object(Object::new(uv_sphere(128, 64).unwrap()));
+    one.camera.far = 30.0;
+    let render = |scene: &Scene, mode, skips, cap, threads| {
+        let mut r = Renderer::new();
+        let opts = RenderOptions {
+            skips,
+            threads,
+            ..RenderOptions::new(320, 240, mode)
+        };
+        let img = shadelab::simd::with_isa(cap, || r.render(scene, &opts).unwrap());
+        (img.as_rgba().to_vec(), r.stats())
+    };
+    use shadelab::simd::Isa;
+    let no_culling = Skips {
+        hidden_objects: false,
+        occlusion: false,
+        ..Skips::ALL
+    };
+    let band_bound_only = Skips {
+        hidden_objects: false,
+        ..Skips::ALL
+    };
+    for mode in [Shading::Flat, Shading::Gouraud, Shading::Phong] {
+        let (want, single) = render(&one, mode, Skips::ALL, Isa::Portable, 1);
+        let (img, on) = render(&merged, mode, Skips::ALL, Isa::Portable, 1);
+        assert!(
+            img == want,
+            "{mode}: the merged spheres differ from the nearest alone"
+        );
+        // Most chunks (each about a quarter sphere here) are skipped before
+        // their vertex work: the front sphere's are set up, and those
+        // reaching past its silhouette in their boxes.
+        let chunks = merged.objects[0].mesh.triangles().len().div_ceil(4096);
+        eprintln!("{mode}: {on:?} vs {single:?}");
+        assert!(
+            on.chunks_hidden * 4 >= chunks * 3,
+            "{mode}: {on:?} of {chunks} chunks"
+        );
+        assert!(
+            on.triangles_setup * 2 < single.triangles_setup * 3,
+            "{mode}: {on:?} vs {single:?}"
+        );
+        let (img_off, off) = render(&merged, mode, no_culling, Isa::Portable, 1);
+        assert!(img_off == want, "{mode}: without culling");
+        assert_eq!(off.chunks_hidden, 0);
+        assert!(off.triangles_setup > 5 * on.triangles_setup, "{off:?}");
+        for (skips, cap, threads) in [
+            (Skips::ALL, Isa::Portable, 2),
+            (Skips::ALL, Isa::Avx2, 1),
+            (Skips::ALL, Isa::Avx512, 2),
+            (band_bound_only, Isa::Avx2, 2),
+            (band_bound_only, Isa::Portable, 1),
+            (Skips::NONE, Isa::Avx512, 1),
+        ] {
+            let (img, stats) = render(&merged, mode, skips, cap, threads);
+            assert!(img == want, "{mode}, {skips:?}, {cap:?}, {threads} threads");
+            assert_eq!(
+                stats.chunks_hidden,
+                if skips == Skips::ALL {
+                    on.chunks_hidden
+                } else {
+                    0
+                }
+            );
+            if skips == band_bound_only {
+                // Set up, but not rasterized: the bands skip the triangles
+                // behind the front sphere's depth.
+                assert!(
+                    stats.triangles_occluded * 2 > off.triangles_setup,
+                    "{stats:?}"
+                );
+            }
+        }
+    }
 }

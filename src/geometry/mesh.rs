@@ -53,6 +53,24 @@ pub struct Mesh {
     bounds: (Vec3, f32),
     /// Whether the surface is closed; computed on first use.
     closed: std::sync::OnceLock<bool>,
+    /// Per [`CLUSTER`] triangles, their bounds; computed on first use.
+    clusters: std::sync::OnceLock<Vec<Cluster>>,
+}
+
+/// Triangles per [`Cluster`]: consecutive runs of this many, in order (the
+/// renderer's setup chunks).
+pub(crate) const CLUSTER: usize = 4096;
+
+/// What a run of [`CLUSTER`] consecutive triangles of a mesh touches: for
+/// culling it whole, before any of its vertex work.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Cluster {
+    /// The box `[lo, hi]` of its triangles' vertices (exact: the least and
+    /// largest coordinates).
+    pub(crate) lo: Vec3,
+    pub(crate) hi: Vec3,
+    /// The range of vertex indices its triangles use, `[first, end)`.
+    pub(crate) vertices: [u32; 2],
 }
 
 impl Mesh {
@@ -145,6 +163,7 @@ impl Mesh {
             // A hair larger, so rounding never puts a vertex outside.
             bounds: (centre, radius),
             closed: std::sync::OnceLock::new(),
+            clusters: std::sync::OnceLock::new(),
         })
     }
 
@@ -186,6 +205,28 @@ impl Mesh {
     /// A sphere `(centre, radius)` containing every vertex.
     pub fn bounding_sphere(&self) -> (Vec3, f32) {
         self.bounds
+    }
+
+    /// The bounds of each run of [`CLUSTER`] triangles, in order.
+    pub(crate) fn clusters(&self) -> &[Cluster] {
+        self.clusters.get_or_init(|| {
+            self.triangles
+                .chunks(CLUSTER)
+                .map(|tris| {
+                    let mut c = Cluster {
+                        lo: Vec3::splat(f32::MAX),
+                        hi: Vec3::splat(f32::MIN),
+                        vertices: [u32::MAX, 0],
+                    };
+                    for &i in tris.iter().flatten() {
+                        let p = self.positions[i as usize];
+                        (c.lo, c.hi) = (c.lo.min(p), c.hi.max(p));
+                        c.vertices = [c.vertices[0].min(i), c.vertices[1].max(i + 1)];
+                    }
+                    c
+                })
+                .collect()
+        })
     }
 
     /// Whether the mesh is a closed, consistently wound surface: with

@@ -16,6 +16,7 @@ mod tessellate;
 
 pub use builtin::{cube, icosphere, plane, torus, uv_sphere};
 pub use crease::{check_crease, with_crease};
+pub(crate) use mesh::CLUSTER;
 pub use mesh::{Mesh, MAX_TRIANGLES, MAX_VERTICES};
 pub use normals::{face_normal, VertexNormals};
 pub use obj::{load_obj, parse_obj, MAX_OBJ_BYTES};

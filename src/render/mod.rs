@@ -117,12 +117,14 @@ pub struct Skips {
     /// per-pixel work, and in the other bands the groups of eight columns
     /// that no box of their triangles reaches.
     pub empty_bands: bool,
-    /// Draw the nearest object first and skip, band by band, triangles
-    /// that lie wholly behind what it drew.
+    /// Draw the nearest object first (of a mesh of several setup chunks,
+    /// its nearest chunks) and skip, band by band, triangles that lie
+    /// wholly behind what it drew.
     pub occlusion: bool,
-    /// Skip all vertex and triangle work of objects whose bounding sphere
-    /// lies wholly behind what the nearest object drew (its depth is
-    /// rasterized first into a coarse bound).
+    /// Skip all vertex and triangle work of objects whose bounding sphere,
+    /// and of setup chunks (runs of 4096 triangles of a mesh) whose box,
+    /// lies wholly behind what the nearest object's front chunks drew
+    /// (their depth is rasterized first into a coarse bound).
     pub hidden_objects: bool,
     /// Skip the specular power for eight pixels at once where, in all of
     /// them, it is exactly 0, or so small that adding it to the diffuse

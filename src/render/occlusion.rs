@@ -8,6 +8,11 @@
 //! sphere's nearest point. The margins cover the `f32` rounding of the
 //! vertex stage, so a skipped object could not have won a single pixel.
 //!
+//! Inside one mesh, the same for its setup chunks: the box of each chunk's
+//! vertices, projected ([`Lens::project_box`]), against the depth of the
+//! nearest chunks (a mesh of ten spheres, the farthest first, costs about
+//! one sphere).
+//!
 //! Depths are those of the depth keys ([`DepthKey`]): larger is nearer.
 
 use glam::{DMat4, DVec3};
@@ -22,7 +27,9 @@ pub(crate) const BLOCK: usize = 8;
 /// Side of a cell of the object bound, in pixels (a band holds
 /// `BAND_ROWS / CELL` rows of cells).
 pub(crate) const CELL: usize = 8;
-const CELL_ROWS_PER_BAND: usize = BAND_ROWS / CELL;
+/// Rows of cells per band.
+pub(crate) const CELL_ROWS_PER_BAND: usize = BAND_ROWS / CELL;
+const _: () = assert!(CELL == BLOCK && BAND_ROWS % CELL == 0);
 
 /// The most a triangle's pixel depth can rise above its largest vertex
 /// depth by rounding, relative to that depth: triangles whose plane could
@@ -58,6 +65,11 @@ impl DepthBound {
     /// Cells per row of cells.
     pub fn cols(&self) -> usize {
         self.cols
+    }
+
+    /// Every band's rows of cells, row by row, `cols` a row.
+    pub fn cells(&self) -> &[f32] {
+        &self.far
     }
 
     /// Each band's rows of cells (row by row), to fill.
@@ -116,8 +128,56 @@ impl Lens {
         extent: f64,
     ) -> Option<Projected> {
         let c = self.view.transform_point3(centre);
-        let depth = -c.z;
-        let nearest = depth - radius;
+        let (near, err) = self.near_bound(-c.z - radius, mvp_norm, extent)?;
+        // The box of the projected corners of the sphere's view-aligned
+        // cube holds its projection.
+        let cube: [DVec3; 8] = std::array::from_fn(|k| {
+            let s = |bit: usize| if k & bit == 0 { -radius } else { radius };
+            c + DVec3::new(s(1), s(2), s(4))
+        });
+        let margin = self.margin(err);
+        Some(Projected {
+            rect: self.rect(&cube, margin),
+            near,
+            dir: c / c.length(),
+            angle: (radius / c.length()).asin() + margin * self.pixel,
+        })
+    }
+
+    /// Where the world points `corners`, those of a box (under any affine
+    /// map) holding every vertex of some triangles, can draw, or `None` if
+    /// one is at the near plane or before it. `mvp_norm` and `extent` are
+    /// as for [`project`](Self::project). The box's projection lies in the
+    /// box of its projected corners (all beyond the near plane, the
+    /// projection maps segments to segments): that rectangle, with its
+    /// margin, is where it can draw, and no cone limits it.
+    pub fn project_box(
+        &self,
+        corners: &[DVec3; 8],
+        mvp_norm: f64,
+        extent: f64,
+    ) -> Option<Projected> {
+        let view = corners.map(|p| self.view.transform_point3(p));
+        if !view.iter().all(|c| c.is_finite()) {
+            return None;
+        }
+        let nearest = view.iter().map(|c| -c.z).fold(f64::INFINITY, f64::min);
+        let (near, err) = self.near_bound(nearest, mvp_norm, extent)?;
+        Some(Projected {
+            rect: self.rect(&view, self.margin(err)),
+            near,
+            dir: DVec3::NEG_Z,
+            angle: std::f64::consts::PI,
+        })
+    }
+
+    /// For view points no nearer than `nearest` along the view axis, of an
+    /// object whose `f32` model-view-projection has the Frobenius norm
+    /// `mvp_norm` and whose vertices lie within `extent` of its origin: a
+    /// depth that none of its fragments can exceed, and the relative error
+    /// of its vertices' window coordinates. `None` at or before the near
+    /// plane, or where the error is not small.
+    fn near_bound(&self, nearest: f64, mvp_norm: f64, extent: f64) -> Option<(f32, f64)> {
         if nearest.is_nan() || nearest <= self.near {
             return None;
         }
@@ -134,20 +194,26 @@ impl Lens {
         // roundings (a few parts in 10⁷).
         let d = DepthKey::depth_at(self.near, nearest);
         let near = (d / (1.0 - err) * (1.0 + 3.0 * Z_SLACK as f64 + 1e-6)) as f32;
-        // The box of the projected corners of the sphere's view-aligned
-        // cube holds its projection.
+        Some((near, err))
+    }
+
+    /// The rounding margin, in pixels, for a relative error `err`.
+    fn margin(&self, err: f64) -> f64 {
+        1.0 + err * self.width.max(self.height)
+    }
+
+    /// The pixel box of the projections of view points (all beyond the
+    /// near plane), widened by `margin` and clamped to the viewport.
+    fn rect(&self, points: &[DVec3; 8], margin: f64) -> [i32; 4] {
         let (mut lo, mut hi) = (glam::DVec2::INFINITY, glam::DVec2::NEG_INFINITY);
-        for k in 0..8 {
-            let s = |bit: usize| if k & bit == 0 { -radius } else { radius };
-            let p = c + DVec3::new(s(1), s(2), s(4));
-            let q = self.proj.project_point3(p);
+        for p in points {
+            let q = self.proj.project_point3(*p);
             let w = glam::DVec2::new(
                 (q.x + 1.0) * 0.5 * self.width,
                 (1.0 - q.y) * 0.5 * self.height,
             );
             (lo, hi) = (lo.min(w), hi.max(w));
         }
-        let margin = 1.0 + err * self.width.max(self.height);
         let clamp = |v: f64, size: f64| v.clamp(-1.0, size) as i32;
         let rect = [
             clamp((lo.x - margin).floor(), self.width),
@@ -155,13 +221,7 @@ impl Lens {
             clamp((hi.x + margin).floor(), self.width - 1.0),
             clamp((hi.y + margin).floor(), self.height - 1.0),
         ];
-        let rect = [rect[0].max(0), rect[1].max(0), rect[2], rect[3]];
-        Some(Projected {
-            rect,
-            near,
-            dir: c / c.length(),
-            angle: (radius / c.length()).asin() + margin * self.pixel,
-        })
+        [rect[0].max(0), rect[1].max(0), rect[2], rect[3]]
     }
 
     /// Whether every block that the sphere `p` can reach is already nearer
@@ -243,6 +303,50 @@ mod tests {
                 assert!(d <= p.near as f64, "{d} > {}", p.near);
             }
         }
+    }
+
+    /// Points of a turned and sheared box land inside the rectangle of
+    /// its corners, no nearer than its bound; a box reaching the near
+    /// plane is not projected.
+    #[test]
+    fn the_rectangle_holds_the_projected_box() {
+        let (lens, cam) = lens();
+        let vp = cam.projection(320.0 / 240.0) * cam.view();
+        let mut rng = crate::test_rng::XorShift::new(0x5851_f42d_4c95_7f2d);
+        let mut rnd = move || rng.unit_f64();
+        let mut tested = 0;
+        for _ in 0..200 {
+            let m = glam::DAffine3::from_mat3_translation(
+                glam::DMat3::from_cols_array(&std::array::from_fn(|_| rnd() - 0.5)),
+                DVec3::new(rnd() - 0.5, rnd() - 0.5, -2.0 * rnd()),
+            );
+            let lo = DVec3::new(rnd(), rnd(), rnd()) - 0.5;
+            let hi = lo + DVec3::new(rnd(), rnd(), rnd());
+            let at = |t: DVec3| m.transform_point3(lo + (hi - lo) * t);
+            let corners: [DVec3; 8] = std::array::from_fn(|k| {
+                let b = |bit: usize| if k & bit == 0 { 0.0 } else { 1.0 };
+                at(DVec3::new(b(1), b(2), b(4)))
+            });
+            let Some(p) = lens.project_box(&corners, 1.0, 0.0) else {
+                // Only where some point is at or before the near plane.
+                let w = corners.map(|c| -lens.view.transform_point3(c).z);
+                assert!(w.iter().any(|&w| w <= cam.near));
+                continue;
+            };
+            tested += 1;
+            for _ in 0..64 {
+                let q = at(DVec3::new(rnd(), rnd(), rnd()));
+                let s = vp.project_point3(q);
+                let (x, y) = ((s.x + 1.0) * 160.0, (1.0 - s.y) * 120.0);
+                if (0.0..320.0).contains(&x) && (0.0..240.0).contains(&y) {
+                    assert!(x >= p.rect[0] as f64 && x <= p.rect[2] as f64 + 1.0);
+                    assert!(y >= p.rect[1] as f64 && y <= p.rect[3] as f64 + 1.0);
+                }
+                let d = cam.near / -lens.view.transform_point3(q).z;
+                assert!(d <= p.near as f64, "{d} > {}", p.near);
+            }
+        }
+        assert!(tested > 100, "{tested}");
     }
 
     #[test]

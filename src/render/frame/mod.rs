@@ -16,13 +16,18 @@ mod setup;
 
 use deferred::{shade_band_rows, shade_one};
 use depth::{block_far, depth_band, key, raster_keys, DepthKey};
-use setup::{face_normal, screen_of, AttrPlanes, Chunk, Placement, Screen, Stage, Tri, CHUNK};
+use setup::{
+    face_normal, screen_of, AttrPlanes, Chunk, Placement, Screen, Stage, Tri, VertexPlan, CHUNK,
+};
 
 use glam::Vec3;
 
 use super::bands::{for_each_with, parallel, BAND_ROWS};
-use super::modes::{Mode, ObjectUniforms};
-use super::occlusion::{DepthBound, Lens, BLOCK as OCCLUSION_BLOCK};
+use super::modes::{stretch, Mode, ObjectUniforms};
+use super::occlusion::{
+    DepthBound, Lens, Projected, BLOCK as OCCLUSION_BLOCK, CELL,
+    CELL_ROWS_PER_BAND as CELLS_PER_BAND,
+};
 use super::pool::Workers;
 use super::RenderOptions;
 use crate::raster::clip::{ClipResult, Clipper, Vert};
@@ -49,6 +54,8 @@ pub(crate) struct Scratch {
     keys: Vec<DepthKey>,
     /// Per 8-column block of the band: the farthest depth drawn so far.
     far: Vec<f32>,
+    /// Triangles this scratch's bands skipped behind `far`, this frame.
+    occluded: usize,
 }
 
 /// Buffers reused across frames.
@@ -60,7 +67,7 @@ pub(crate) struct FrameBuffers {
     frame_verts: usize,
     chunks: Vec<Chunk>,
     scratch: Vec<Scratch>,
-    /// Per band, the nearest object's depth keys from the hidden-object
+    /// Per band, the front chunks' depth keys from the hidden-object
     /// pass (`BAND_ROWS·width + LANES` each), which the bands start from.
     drawn: Vec<DepthKey>,
     /// Whether every key of `drawn` is [`DepthKey::CLEAR`]: after a frame
@@ -82,16 +89,25 @@ pub struct FrameStats {
     /// Objects skipped whole, behind the nearest one
     /// ([`Skips::hidden_objects`](super::Skips::hidden_objects)).
     pub objects_hidden: usize,
+    /// Setup chunks (runs of 4096 triangles of one mesh) skipped whole,
+    /// before any of their vertex work, behind the nearest object's front
+    /// chunks (also [`Skips::hidden_objects`](super::Skips::hidden_objects)),
+    /// not counting those of hidden objects.
+    pub chunks_hidden: usize,
+    /// Triangles skipped in the bands, wholly behind what the front chunks
+    /// drew there ([`Skips::occlusion`](super::Skips::occlusion)), once per
+    /// band they reach.
+    pub triangles_occluded: usize,
 }
 
 struct Ctx<'a> {
     chunks: &'a [Chunk],
-    /// Chunk indices in drawing order: nearest object first when occlusion
-    /// culling is on (the keys make the result order-independent), the
-    /// clipped chunk last.
+    /// Chunk indices in drawing order: the front chunks (the nearest
+    /// object's, or its nearest) first when occlusion culling is on (the
+    /// keys make the result order-independent), the clipped chunk last.
     order: &'a [usize],
-    /// How many of `order` belong to the first object; after them, each
-    /// band takes its occlusion bound.
+    /// How many of `order` are front chunks; after them, each band takes
+    /// its occlusion bound.
     first_object_chunks: usize,
     verts: &'a [Vert],
     objects: &'a [ObjectUniforms],
@@ -107,6 +123,11 @@ struct Ctx<'a> {
     /// Per chunk: already in the keys of bands that start from
     /// [`FrameBuffers::drawn`].
     predrawn: &'a [bool],
+    /// The hidden-object pass's cells of those bands' keys, `cols` per row
+    /// of cells (empty without that pass): the band bound follows from
+    /// them without another pass over the keys.
+    cells: &'a [f32],
+    cols: usize,
     /// The build of the band loops.
     build: Build,
     /// Whether triangles carry their geometric normals: for flat shading,
@@ -246,8 +267,8 @@ pub(crate) fn draw<M: Mode>(
     let mut objs: Vec<usize> = (0..objects.len())
         .filter(|&oi| objects[oi].visible)
         .collect();
-    let f = cam.basis().2;
-    let depth = |oi: usize| (objects[oi].bounds.0 - cam.eye).dot(f);
+    let cam_f = cam.basis().2;
+    let depth = |oi: usize| (objects[oi].bounds.0 - cam.eye).dot(cam_f);
     let nearest = objs
         .iter()
         .copied()
@@ -272,54 +293,125 @@ pub(crate) fn draw<M: Mode>(
     let make = || Scratch {
         keys: vec![DepthKey::CLEAR; BAND_ROWS * width as usize + LANES],
         far: vec![0.0; (width as usize).div_ceil(OCCLUSION_BLOCK)],
+        occluded: 0,
     };
-    let mut todo: Vec<bool> = objects.iter().map(|u| u.visible).collect();
-    let mut bases = vec![0u32; objects.len()];
+    // The front chunks: those of the nearest object or, where it has
+    // several, those about as near as its nearest one (by the centres of
+    // spheres about their clusters' boxes). They are drawn first; the others
+    // are tested against their depth (whole, before any vertex work, with
+    // `hidden_objects`, and triangle by triangle in the bands).
+    let culling = opts.skips.occlusion || opts.skips.hidden_objects;
+    let cluster = |ci: usize| {
+        let (oi, first, _) = jobs[ci];
+        let o = &scene.objects[oi];
+        (o, o.mesh.clusters()[first / CHUNK])
+    };
+    // A world sphere about each chunk's box (to choose the front chunks).
+    let sphere_of = |ci: usize| {
+        let (o, c) = cluster(ci);
+        let (lo, hi) = (c.lo.as_dvec3(), c.hi.as_dvec3());
+        let centre = o.model.transform_point3((lo + hi) * 0.5);
+        (centre, 0.5 * (hi - lo).length() * stretch(o.model.matrix3))
+    };
+    // The world corners of each chunk's box (to cull it).
+    let corners_of = |ci: usize| -> [glam::DVec3; 8] {
+        let (o, c) = cluster(ci);
+        std::array::from_fn(|k| {
+            let pick = |bit: usize, lo: f32, hi: f32| if k & bit == 0 { lo } else { hi };
+            let p = glam::Vec3::new(
+                pick(1, c.lo.x, c.hi.x),
+                pick(2, c.lo.y, c.hi.y),
+                pick(4, c.lo.z, c.hi.z),
+            );
+            o.model.transform_point3(p.as_dvec3())
+        })
+    };
+    let mut front = vec![false; jobs.len()];
+    if let Some(f) = nearest {
+        let mine: Vec<usize> = (0..jobs.len()).filter(|&ci| jobs[ci].0 == f).collect();
+        let spheres: Vec<_> = mine.iter().map(|&ci| sphere_of(ci)).collect();
+        let near = |s: &(glam::DVec3, f64)| (s.0 - cam.eye).dot(cam_f);
+        // Within the smallest chunk's radius of the nearest centre: all of
+        // a sphere's latitude bands (centres on its axis, level with the
+        // eye), not those of a sphere behind it in the same mesh.
+        let (nearest, smallest) = spheres.iter().fold((f64::INFINITY, f64::INFINITY), |a, s| {
+            (a.0.min(near(s)), a.1.min(s.1))
+        });
+        let reach = nearest + smallest;
+        for (&ci, s) in mine.iter().zip(&spheres) {
+            // NaN (a sphere beyond f64) is front: never culled.
+            let behind = near(s) > reach;
+            front[ci] = !culling || mine.len() == 1 || !behind;
+        }
+    }
+    let mut todo: Vec<bool> = jobs.iter().map(|j| objects[j.0].visible).collect();
+    let mut plan = VertexPlan::new(objects.len());
     let mut objects_hidden = 0;
+    let mut chunks_hidden = 0;
     let stride = BAND_ROWS * width as usize + LANES;
     let mut predrawn_bands = vec![false; bands];
     let mut predrawn = vec![false; nchunks];
     let lens = Lens::new(cam, width, height);
-    let candidates: Vec<_> = if let (true, Some(front)) = (opts.skips.hidden_objects, nearest) {
-        // Objects that may lie wholly behind the nearest one, where it is.
-        let on_screen = |oi: usize| {
-            let u = &objects[oi];
-            let norm = u
-                .mvp
-                .to_cols_array()
-                .iter()
-                .map(|&x| x as f64 * x as f64)
-                .sum::<f64>();
-            lens.project(u.bounds, norm.sqrt(), u.extent)
-        };
-        let whole = [0, 0, width as i32 - 1, height as i32 - 1];
-        let front_rect = on_screen(front).map_or(whole, |p| p.rect);
-        objs.iter()
-            .filter(|&&oi| oi != front)
-            .filter_map(|&oi| on_screen(oi).map(|p| (oi, p)))
-            .filter(|(_, p)| {
-                let (r, f) = (p.rect, front_rect);
-                r[0].max(f[0]) <= r[2].min(f[2]) && r[1].max(f[1]) <= r[3].min(f[3])
+    let mut candidates = Vec::new();
+    let mut chunk_candidates = Vec::new();
+    if let (true, Some(first)) = (opts.skips.hidden_objects, nearest) {
+        // Objects, and chunks of objects with several, that may lie wholly
+        // behind the front chunks, where those are.
+        let norms: Vec<f64> = objects
+            .iter()
+            .map(|u| {
+                let norm = u
+                    .mvp
+                    .to_cols_array()
+                    .iter()
+                    .map(|&x| x as f64 * x as f64)
+                    .sum::<f64>();
+                norm.sqrt()
             })
-            .collect()
-    } else {
-        Vec::new()
-    };
-    if !candidates.is_empty() {
-        // Set up and rasterize the nearest object's depth, where the
-        // candidates are, into a coarse bound; drop the objects behind it.
-        let first = nearest.unwrap_or(0);
-        let only: Vec<bool> = (0..objects.len()).map(|oi| oi == first).collect();
-        stage.run::<M>(buf, &only, &mut bases);
-        todo[first] = false;
+            .collect();
+        let on_screen = |oi: usize| lens.project(objects[oi].bounds, norms[oi], objects[oi].extent);
+        let whole = [0, 0, width as i32 - 1, height as i32 - 1];
+        let front_rect = on_screen(first).map_or(whole, |p| p.rect);
+        let overlaps = |p: &Projected| {
+            let (r, f) = (p.rect, front_rect);
+            r[0].max(f[0]) <= r[2].min(f[2]) && r[1].max(f[1]) <= r[3].min(f[3])
+        };
+        candidates = objs
+            .iter()
+            .filter(|&&oi| oi != first)
+            .filter_map(|&oi| on_screen(oi).map(|p| (oi, p)))
+            .filter(|(_, p)| overlaps(p))
+            .collect();
+        let several = |oi: usize| scene.objects[oi].mesh.triangles().len() > CHUNK;
+        chunk_candidates = (0..jobs.len())
+            .filter(|&ci| todo[ci] && !front[ci] && several(jobs[ci].0))
+            .filter_map(|ci| {
+                let oi = jobs[ci].0;
+                let p = lens.project_box(&corners_of(ci), norms[oi], objects[oi].extent);
+                p.map(|p| (ci, p))
+            })
+            .filter(|(_, p)| overlaps(p))
+            .collect();
+    }
+    let prepass = !candidates.is_empty() || !chunk_candidates.is_empty();
+    let mut cells = None;
+    if prepass {
+        // Set up and rasterize the front chunks' depth, where the
+        // candidates are, into a coarse bound; drop what lies behind it.
+        let only: Vec<bool> = (0..jobs.len()).map(|ci| todo[ci] && front[ci]).collect();
+        stage.run::<M>(buf, &only, &mut plan);
         let mut wanted = vec![false; bands];
-        for (_, p) in &candidates {
+        for p in candidates
+            .iter()
+            .map(|c| &c.1)
+            .chain(chunk_candidates.iter().map(|c| &c.1))
+        {
             for w in &mut wanted[p.rect[1] as usize / BAND_ROWS..=p.rect[3] as usize / BAND_ROWS] {
                 *w = true;
             }
         }
-        let order: Vec<usize> = (0..jobs.len()).filter(|&ci| jobs[ci].0 == first).collect();
-        let mut bound = DepthBound::new(width as usize, height as usize);
+        let order: Vec<usize> = (0..jobs.len()).filter(|&ci| only[ci]).collect();
+        let bound = cells.insert(DepthBound::new(width as usize, height as usize));
         let cols = bound.cols();
         if !buf.drawn_clear {
             buf.drawn.fill(DepthKey::CLEAR);
@@ -341,6 +433,8 @@ pub(crate) fn draw<M: Mode>(
             skips: opts.skips,
             skip_world: false,
             predrawn: &[],
+            cells: &[],
+            cols: 0,
             build,
             faces,
         };
@@ -355,20 +449,30 @@ pub(crate) fn draw<M: Mode>(
         });
         if opts.skips.deferred_shading {
             // Forward shading must see every fragment drawn: there the
-            // bands draw the nearest object again.
+            // bands draw the front chunks again.
             predrawn_bands = wanted;
-            for (ci, job) in jobs.iter().enumerate() {
-                predrawn[ci] = job.0 == first;
-            }
+            predrawn[..jobs.len()].copy_from_slice(&only);
         }
         for (oi, p) in &candidates {
-            if lens.hidden(p, &bound) {
-                todo[*oi] = false;
+            if lens.hidden(p, bound) {
+                for (ci, job) in jobs.iter().enumerate() {
+                    todo[ci] &= job.0 != *oi;
+                }
                 objects_hidden += 1;
             }
         }
+        for (ci, p) in &chunk_candidates {
+            if todo[*ci] && lens.hidden(p, bound) {
+                todo[*ci] = false;
+                chunks_hidden += 1;
+            }
+        }
+        for (t, o) in todo.iter_mut().zip(&only) {
+            *t &= !o;
+        }
     }
-    stage.run::<M>(buf, &todo, &mut bases);
+    stage.run::<M>(buf, &todo, &mut plan);
+    let bases = &plan.bases;
 
     // Clipping, serially, in triangle order, into the last chunk.
     let to_clip: Vec<(u32, u32)> = buf.chunks[..nchunks - 1]
@@ -416,23 +520,27 @@ pub(crate) fn draw<M: Mode>(
         }
     }
 
-    // Chunks of one object in order, objects in drawing order, the clipped
+    // Chunks of one object in order, objects in drawing order (the front
+    // chunks first, where occlusion culling uses them), the clipped
     // triangles last.
     let mut order = Vec::with_capacity(nchunks);
-    let mut first_object_chunks = 0;
-    for (rank, &oi) in objs.iter().enumerate() {
+    let filled = |ci: usize| !buf.chunks[ci].tris.is_empty();
+    if opts.skips.occlusion {
+        order.extend((0..jobs.len()).filter(|&ci| front[ci] && filled(ci)));
+    }
+    let first_object_chunks = order.len();
+    for &oi in &objs {
         for (ci, job) in jobs.iter().enumerate() {
-            if job.0 == oi && !buf.chunks[ci].tris.is_empty() {
+            if job.0 == oi && filled(ci) && !(opts.skips.occlusion && front[ci]) {
                 order.push(ci);
-                if rank == 0 {
-                    first_object_chunks += 1;
-                }
             }
         }
     }
-    if !opts.skips.occlusion || objs.len() < 2 {
-        first_object_chunks = usize::MAX;
-    }
+    let first_object_chunks = if opts.skips.occlusion && order.len() > first_object_chunks {
+        first_object_chunks
+    } else {
+        usize::MAX
+    };
     order.push(nchunks - 1);
 
     // Bands: visibility, then shading.
@@ -457,6 +565,8 @@ pub(crate) fn draw<M: Mode>(
         // The mirror term reads the position (its view vector).
         skip_world: opts.skips.specialize_materials && lighting.all_directional() && !mirrors,
         predrawn: &predrawn,
+        cells: cells.as_ref().map_or(&[], |c| c.cells()),
+        cols: cells.as_ref().map_or(0, |c| c.cols()),
         build,
         faces,
     };
@@ -496,8 +606,11 @@ pub(crate) fn draw<M: Mode>(
         let loads: Vec<usize> = (0..work.len()).map(load).collect();
         work.sort_by_key(|(b, _)| std::cmp::Reverse(loads[*b]));
     }
+    for s in &mut buf.scratch {
+        s.occluded = 0;
+    }
     for_each_with(work, workers, threads, &mut buf.scratch, make, run);
-    if !candidates.is_empty() {
+    if prepass {
         // The bands that took their keys from `drawn` cleared them (if
         // deferred); the rest of it was not written this frame.
         buf.drawn_clear = opts.skips.deferred_shading;
@@ -507,6 +620,8 @@ pub(crate) fn draw<M: Mode>(
         triangles_setup: buf.chunks.iter().map(|c| c.tris.len()).sum(),
         pixels_shaded: shaded.into_inner(),
         objects_hidden,
+        chunks_hidden,
+        triangles_occluded: buf.scratch.iter().map(|s| s.occluded).sum(),
     })
 }
 
@@ -570,11 +685,27 @@ fn band_body<M: Mode, const LOBE: u8>(
     }
     let mut forward_shaded = 0;
     let mut bounded = false;
+    let mut occluded = 0;
     for (n, &ci) in ctx.order.iter().enumerate() {
         if n == ctx.first_object_chunks {
-            // The nearest object is drawn: bound each block's depth, so
-            // triangles wholly behind it are skipped below.
-            block_far(keys, nrows, w, &mut s.far[..blocks]);
+            // The front chunks are drawn: bound each block's depth, so
+            // triangles wholly behind them are skipped below.
+            if predrawn && !ctx.cells.is_empty() {
+                // The keys are the hidden-object pass's: the farthest of
+                // the band's cells below each block.
+                let rows = ctx.cells[b * CELLS_PER_BAND * ctx.cols..]
+                    .chunks(ctx.cols)
+                    .take(nrows.div_ceil(CELL));
+                s.far[..blocks].fill(f32::INFINITY);
+                for row in rows {
+                    for (f, &c) in s.far[..blocks].iter_mut().zip(row) {
+                        // Depths are positive or 0: they order like bits.
+                        *f = f32::from_bits(f.to_bits().min(c.to_bits()));
+                    }
+                }
+            } else {
+                block_far(ctx.build, keys, nrows, w, &mut s.far[..blocks]);
+            }
             bounded = true;
         }
         if predrawn && ctx.predrawn[ci] {
@@ -589,6 +720,7 @@ fn band_body<M: Mode, const LOBE: u8>(
                     tri.bbox[2] as usize / OCCLUSION_BLOCK,
                 );
                 if s.far[b0..=b1].iter().all(|&f| f > tri.near) {
+                    occluded += 1;
                     continue;
                 }
             }
@@ -619,6 +751,7 @@ fn band_body<M: Mode, const LOBE: u8>(
             });
         }
     }
+    s.occluded += occluded;
     if !deferred {
         if !predrawn {
             // For the next frame on this scratch, which may be deferred.

@@ -63,8 +63,9 @@ pub(super) struct Tri {
 
 /// Input triangles per setup chunk. Chunks are fixed by triangle index, not
 /// by thread, so the triangle order (which breaks depth ties) and the image
-/// do not depend on the thread count.
-pub(super) const CHUNK: usize = 4096;
+/// do not depend on the thread count. A chunk is one of its mesh's
+/// mesh's clusters (`Mesh::clusters`), whose bounds cull it whole.
+pub(super) const CHUNK: usize = crate::geometry::CLUSTER;
 
 /// The set-up triangles of one chunk of input triangles, binned per band.
 /// Triangle `k` of chunk `c` has the id `c·CHUNK + k` in the visibility
@@ -372,20 +373,64 @@ pub(super) struct Stage<'a> {
     pub(super) faces: bool,
 }
 
+/// Vertices per slice of the vertex stage; an object's slices start at
+/// its first vertex.
+const VCHUNK: usize = 2048;
+
+/// Where each object's vertices go in the frame's vertex arrays, and which
+/// of their slices the vertex stage has computed so far.
+#[derive(Default)]
+pub(super) struct VertexPlan {
+    /// Per object, its first vertex's slot (where placed).
+    pub(super) bases: Vec<u32>,
+    placed: Vec<bool>,
+    /// Per object, per slice of [`VCHUNK`] vertices: computed this frame.
+    done: Vec<Vec<bool>>,
+}
+
+impl VertexPlan {
+    /// Nothing placed, for `objects` objects.
+    pub(super) fn new(objects: usize) -> Self {
+        VertexPlan {
+            bases: vec![0; objects],
+            placed: vec![false; objects],
+            done: vec![Vec::new(); objects],
+        }
+    }
+}
+
 impl Stage<'_> {
-    /// Vertex and triangle stages of the objects with `todo[object]` set:
-    /// their vertices are appended (their first index into `bases`), their
-    /// triangles set up and binned into their chunks. Triangles that need
-    /// clipping are only listed in their chunks.
-    pub(super) fn run<M: Mode>(&self, buf: &mut FrameBuffers, todo: &[bool], bases: &mut [u32]) {
+    /// Vertex and triangle stages of the setup chunks with `todo[chunk]`
+    /// set: the vertex slices their triangles use (those not computed
+    /// yet), then their triangles, set up and binned into their chunks.
+    /// An object's vertices are placed whole on its first use (its first
+    /// slot into `plan.bases`), so its indices stay as in the mesh.
+    /// Triangles that need clipping are only listed in their chunks.
+    pub(super) fn run<M: Mode>(
+        &self,
+        buf: &mut FrameBuffers,
+        todo: &[bool],
+        plan: &mut VertexPlan,
+    ) {
         let (scene, objects) = (self.scene, self.objects);
         let (wf, hf) = (self.size.0 as f32, self.size.1 as f32);
-        // Vertex stage: once per vertex, in parallel slices.
-        let start = buf.frame_verts;
-        let mut total = start;
+        // The slices wanted: those of each chunk's vertex range.
+        let mut wanted: Vec<Vec<bool>> = vec![Vec::new(); scene.objects.len()];
+        for (&(oi, first, _), _) in self.jobs.iter().zip(todo).filter(|(_, &t)| t) {
+            let o = &scene.objects[oi];
+            let w = &mut wanted[oi];
+            if w.is_empty() {
+                w.resize(o.mesh.positions().len().div_ceil(VCHUNK), false);
+            }
+            let [a, b] = o.mesh.clusters()[first / CHUNK].vertices;
+            w[a as usize / VCHUNK..=(b as usize - 1) / VCHUNK].fill(true);
+        }
+        let mut total = buf.frame_verts;
         for (oi, o) in scene.objects.iter().enumerate() {
-            if todo[oi] {
-                bases[oi] = total as u32;
+            if !wanted[oi].is_empty() && !plan.placed[oi] {
+                plan.placed[oi] = true;
+                plan.bases[oi] = total as u32;
+                plan.done[oi] = vec![false; wanted[oi].len()];
                 total += o.mesh.positions().len();
             }
         }
@@ -393,22 +438,35 @@ impl Stage<'_> {
         buf.verts.resize(total, Vert::default());
         buf.screen.resize(total, Screen::default());
         buf.frame_verts = total;
-        const VCHUNK: usize = 2048;
+        // Vertex stage: once per vertex, in parallel slices.
+        let mut order: Vec<usize> = (0..scene.objects.len())
+            .filter(|&oi| plan.placed[oi])
+            .collect();
+        order.sort_by_key(|&oi| plan.bases[oi]);
         let mut jobs = Vec::new();
-        let (mut vrest, mut srest) = (&mut buf.verts[start..], &mut buf.screen[start..]);
-        for (oi, o) in scene.objects.iter().enumerate() {
-            if !todo[oi] {
+        let (mut vrest, mut srest) = (&mut buf.verts[..total], &mut buf.screen[..total]);
+        let mut at = 0;
+        for oi in order {
+            if wanted[oi].is_empty() {
                 continue;
             }
-            let n = o.mesh.positions().len();
-            let mut first = 0;
-            while first < n {
-                let len = VCHUNK.min(n - first);
+            let base = plan.bases[oi] as usize;
+            (vrest, srest) = (
+                &mut std::mem::take(&mut vrest)[base - at..],
+                &mut std::mem::take(&mut srest)[base - at..],
+            );
+            at = base;
+            let n = scene.objects[oi].mesh.positions().len();
+            for (k, (&want, done)) in wanted[oi].iter().zip(&mut plan.done[oi]).enumerate() {
+                let len = VCHUNK.min(n - k * VCHUNK);
                 let (v, vr) = vrest.split_at_mut(len);
                 let (s, sr) = srest.split_at_mut(len);
                 (vrest, srest) = (vr, sr);
-                jobs.push((oi, first, v, s));
-                first += len;
+                at += len;
+                if want && !*done {
+                    *done = true;
+                    jobs.push((oi, k * VCHUNK, v, s));
+                }
             }
         }
         let (lighting, clipper) = (self.lighting, self.clipper);
@@ -433,9 +491,9 @@ impl Stage<'_> {
             .copied()
             .zip(buf.chunks.iter_mut())
             .enumerate()
-            .filter(|(_, ((oi, _, _), _))| todo[*oi])
+            .filter(|(ci, _)| todo[*ci])
             .collect();
-        let bases = &*bases;
+        let bases = &plan.bases;
         parallel(
             self.workers,
             self.threads,
