@@ -109,19 +109,11 @@ pub(super) fn key<const CLAMP: bool>(z: f32, tri: &Tri, id: u32) -> DepthKey {
     DepthKey::new(z, id)
 }
 
-builds! {
-    /// The farthest depth of each block of [`OCCLUSION_BLOCK`] columns of a
-    /// band's `nrows` rows of `w` keys, into `far` (0 where a pixel is
-    /// clear). Compiled per build (its passes vectorize), out of line (in
-    /// the band loop, it changed the code of the raster loops around it).
-    pub(super) fn block_far [] [] (_simd)
-    (keys: &[DepthKey], nrows: usize, w: usize, far: &mut [f32]) {
-        block_far_body(keys, nrows, w, far)
-    }
-}
-
+/// The farthest depth of each block of [`OCCLUSION_BLOCK`] columns of a
+/// band's `nrows` rows of `w` keys, into `far` (0 where a pixel is clear).
+/// Inlined, so that each build's band loops vectorize it their way.
 #[inline(always)]
-fn block_far_body(keys: &[DepthKey], nrows: usize, w: usize, far: &mut [f32]) {
+pub(super) fn block_far(keys: &[DepthKey], nrows: usize, w: usize, far: &mut [f32]) {
     // The farthest per column first (a vertical pass that vectorizes),
     // then per block, on the depths' bits.
     let mut column: Vec<u32> = keys[..w].iter().map(|k| k.depth_bits()).collect();
@@ -227,7 +219,7 @@ pub(super) fn depth_band_body(
     }
     // Cells of CELL rows: the band's rows of cells, one after another.
     for (r, cells) in (0..nrows).step_by(CELL).zip(far.chunks_exact_mut(cols)) {
-        block_far(ctx.build, &keys[r * w..], (nrows - r).min(CELL), w, cells);
+        block_far(&keys[r * w..], (nrows - r).min(CELL), w, cells);
     }
 }
 

@@ -685,7 +685,6 @@ fn band_body<M: Mode, const LOBE: u8>(
     }
     let mut forward_shaded = 0;
     let mut bounded = false;
-    let mut occluded = 0;
     for (n, &ci) in ctx.order.iter().enumerate() {
         if n == ctx.first_object_chunks {
             // The front chunks are drawn: bound each block's depth, so
@@ -704,7 +703,7 @@ fn band_body<M: Mode, const LOBE: u8>(
                     }
                 }
             } else {
-                block_far(ctx.build, keys, nrows, w, &mut s.far[..blocks]);
+                block_far(keys, nrows, w, &mut s.far[..blocks]);
             }
             bounded = true;
         }
@@ -720,7 +719,7 @@ fn band_body<M: Mode, const LOBE: u8>(
                     tri.bbox[2] as usize / OCCLUSION_BLOCK,
                 );
                 if s.far[b0..=b1].iter().all(|&f| f > tri.near) {
-                    occluded += 1;
+                    s.occluded += 1;
                     continue;
                 }
             }
@@ -751,7 +750,6 @@ fn band_body<M: Mode, const LOBE: u8>(
             });
         }
     }
-    s.occluded += occluded;
     if !deferred {
         if !predrawn {
             // For the next frame on this scratch, which may be deferred.
