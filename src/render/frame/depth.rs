@@ -111,6 +111,8 @@ pub(super) fn key<const CLAMP: bool>(z: f32, tri: &Tri, id: u32) -> DepthKey {
 
 /// The farthest depth of each block of [`OCCLUSION_BLOCK`] columns of a
 /// band's `nrows` rows of `w` keys, into `far` (0 where a pixel is clear).
+/// Inlined, so that each build's band loops vectorize it their way.
+#[inline(always)]
 pub(super) fn block_far(keys: &[DepthKey], nrows: usize, w: usize, far: &mut [f32]) {
     // The farthest per column first (a vertical pass that vectorizes),
     // then per block, on the depths' bits.
@@ -186,7 +188,7 @@ pub(super) fn raster_depth<const CLAMP: bool>(
 }
 
 builds! {
-    /// The nearest object's depth in band `b`, reduced to the farthest
+    /// The front chunks' depth in band `b`, reduced to the farthest
     /// depth per cell into `far`, `cols` cells per row of cells (for
     /// [`Skips::hidden_objects`](super::Skips)).
     pub(super) fn depth_band [] [] (_simd)
