@@ -9,6 +9,8 @@
 //! reference at 1e-10 and 1e15 scale (`tests/reference.rs`), well
 //! conditioned normal matrices (`tests/normals.rs`).
 
+mod common;
+
 use std::sync::Arc;
 
 use glam::{DAffine3, DMat3, DQuat, DVec3, Vec2, Vec3};
@@ -24,18 +26,7 @@ use shadelab::{
     Shading, Skips, SpecularModel,
 };
 
-/// `default` cases, or `PROPTEST_CASES` when it is set (for a long run).
-fn config(default: u32) -> ProptestConfig {
-    let cases = std::env::var("PROPTEST_CASES")
-        .ok()
-        .and_then(|s| s.parse().ok())
-        .unwrap_or(default);
-    ProptestConfig {
-        cases,
-        failure_persistence: None,
-        ..ProptestConfig::default()
-    }
-}
+use common::proptest_config as config;
 
 const RASTER: [Shading; 4] = [
     Shading::Flat,

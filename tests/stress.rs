@@ -7,6 +7,8 @@
 #[path = "../examples/stress/cases.rs"]
 mod cases;
 
+mod common;
+
 use std::cell::RefCell;
 
 use glam::{DVec3, Vec3};
@@ -14,18 +16,7 @@ use proptest::prelude::*;
 use shadelab::geometry::{icosphere, torus};
 use shadelab::{Image, Light, Material, Object, RenderOptions, Renderer, Scene, Shading, Skips};
 
-/// `default` cases, or `PROPTEST_CASES` when it is set (for a long run).
-fn config(default: u32) -> ProptestConfig {
-    let cases = std::env::var("PROPTEST_CASES")
-        .ok()
-        .and_then(|s| s.parse().ok())
-        .unwrap_or(default);
-    ProptestConfig {
-        cases,
-        failure_persistence: None,
-        ..ProptestConfig::default()
-    }
-}
+use common::proptest_config as config;
 
 thread_local! {
     /// One renderer for all cases of a thread, as a long-lived one is.

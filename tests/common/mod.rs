@@ -92,3 +92,17 @@ pub fn maximize_on_sphere(f: impl Fn(DVec3) -> f64, keep: impl Fn(DVec3) -> bool
     }
     dir(bt, bp)
 }
+
+/// `default` cases, or `PROPTEST_CASES` when it is set (for a long run),
+/// with no regression files written.
+pub fn proptest_config(default: u32) -> proptest::test_runner::Config {
+    let cases = std::env::var("PROPTEST_CASES")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(default);
+    proptest::test_runner::Config {
+        cases,
+        failure_persistence: None,
+        ..proptest::test_runner::Config::default()
+    }
+}
