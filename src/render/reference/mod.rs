@@ -122,6 +122,12 @@ impl RayCaster {
     /// The first surface hit through window point `(x, y)` with view depth
     /// in [near, far]. Pixel `(i, j)` has its centre at `(i + 0.5, j + 0.5)`.
     pub fn cast(&self, x: f64, y: f64) -> Option<Hit> {
+        self.cast_with_gradient(x, y).map(|(hit, _)| hit)
+    }
+
+    /// [`cast`](Self::cast), with the world-space gradient whose unit
+    /// vector is the hit's normal: what [`shading_normal`] takes.
+    fn cast_with_gradient(&self, x: f64, y: f64) -> Option<(Hit, DVec3)> {
         let dir = self.direction(x, y);
         let mut best: Option<(f64, usize, DVec3)> = None;
         for (k, t) in self.targets.iter().enumerate() {
@@ -137,14 +143,41 @@ impl RayCaster {
         }
         best.map(|(t, k, p_obj)| {
             let tg = &self.targets[k];
-            Hit {
+            let gradient = tg.normal_matrix * tg.surface.gradient(p_obj);
+            let hit = Hit {
                 point: self.eye + t * dir,
-                normal: (tg.normal_matrix * tg.surface.gradient(p_obj))
-                    .try_normalize()
-                    .unwrap_or(DVec3::Z),
+                normal: gradient.try_normalize().unwrap_or(DVec3::Z),
                 object: k,
-            }
+            };
+            (hit, gradient)
         })
+    }
+}
+
+/// The squared lengths of a world gradient for which [`shading_normal`]
+/// normalizes in `f32`: its components then neither overflow nor lose
+/// more than `f32` rounding when narrowed.
+pub(super) const SHADING_LEN2: (f64, f64) = (1e-30, 1e30);
+
+/// The unit normal the shading takes, from the world-space gradient `v`
+/// at a hit: `v` narrowed to `f32` and normalized there (or +z for a zero
+/// gradient), the same bits as the frame's packets compute per lane.
+///
+/// The shading runs in `f32`, so a unit normal good to `f32` rounding is
+/// all it can use; normalizing in `f64` first cost a `f64` square root and
+/// division per sample (a sixth of a sphere's packet). Outside
+/// [`SHADING_LEN2`] the gradient is normalized in `f64` first, so that
+/// extreme model scales cannot overflow `f32`.
+// The plain path's (its tests); frames compute the same in their packets.
+#[cfg_attr(not(test), allow(dead_code))]
+pub(crate) fn shading_normal(v: DVec3) -> Vec3 {
+    let len2 = v.dot(v);
+    if len2 > SHADING_LEN2.0 && len2 < SHADING_LEN2.1 {
+        V3::<f32>::from_vec3(v.as_vec3())
+            .normalize_or(V3::splat(Vec3::Z))
+            .vec3()
+    } else {
+        v.try_normalize().unwrap_or(DVec3::Z).as_vec3()
     }
 }
 

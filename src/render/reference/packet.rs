@@ -3,17 +3,18 @@
 //!
 //! Every value is computed by the same operations, in the same order, as
 //! [`RayCaster::cast`] and the plain per-sample loop compute it (the ray
-//! direction, the intersection, the normal, the shading, the sum over the
+//! direction, the intersection, the normal as [`shading_normal`](super::shading_normal)
+//! narrows it, the shading, the sum over the
 //! pixel's samples in row order), only for eight samples at a time, so a
 //! pixel's bits do not depend on the path (the tests compare them). The
 //! loops are plain Rust over eight-lane arrays, compiled in each of the
 //! [`builds!`] (plain, AVX2, AVX-512); no fused multiply-adds in any, so
 //! all give the same bits.
 
-use glam::DVec3;
+use glam::{DVec3, Vec3};
 
 use super::bounds::Bounds;
-use super::{shade_hit, RayCaster};
+use super::{shade_hit, RayCaster, SHADING_LEN2};
 use crate::geometry::{Vec3Lanes, D8, LANES, M8};
 use crate::render::mirror::ReferenceMirror;
 use crate::shade::lanes::{F8, V3};
@@ -235,10 +236,13 @@ impl<'a> Frame<'a> {
             let t = &caster.targets[k as usize];
             let p = Vec3Lanes::splat(t.eye).add(&d_best.scale(best));
             let v = t.surface.gradient_lanes(&p).transform(&t.normal_matrix);
-            // `try_normalize`, else +z.
-            let rcp = D8::splat(1.0) / v.dot(&v).sqrt();
-            let ok = rcp.finite() & rcp.gt(D8::splat(0.0));
-            let normal = Vec3Lanes::select(ok, &v.scale(rcp), &Vec3Lanes::splat(DVec3::Z));
+            // `try_normalize`, else +z: the unit normal in `f64`, for the
+            // mirror's bounce and for gradients outside `SHADING_LEN2`.
+            let normal64 = || {
+                let rcp = D8::splat(1.0) / v.dot(&v).sqrt();
+                let ok = rcp.finite() & rcp.gt(D8::splat(0.0));
+                Vec3Lanes::select(ok, &v.scale(rcp), &Vec3Lanes::splat(DVec3::Z))
+            };
             // Lanes of other objects or none take this group's first lane,
             // so that every lane shades a real point.
             let all = mine.all();
@@ -250,11 +254,21 @@ impl<'a> Frame<'a> {
                 }
                 .to_f32())
             };
+            // As `shading_normal`, lane by lane.
+            let len2 = v.dot(&v);
+            let (lo, hi) = SHADING_LEN2;
+            let narrow = len2.gt(D8::splat(lo)) & len2.lt(D8::splat(hi));
+            let shading = if (mine & !narrow).any() {
+                let n = normal64();
+                V3::new(f8(n.x), f8(n.y), f8(n.z))
+            } else {
+                V3::new(f8(v.x), f8(v.y), f8(v.z)).normalize_or(V3::splat(Vec3::Z))
+            };
             let c = shade_hit::<F8>(
                 &t.params,
                 self.lighting,
                 V3::new(f8(point.x), f8(point.y), f8(point.z)),
-                V3::new(f8(normal.x), f8(normal.y), f8(normal.z)),
+                shading,
                 V3::new(f8(dir.x), f8(dir.y), f8(dir.z)),
             );
             let wide = |a: F8| D8(a.0.map(|x| x as f64));
@@ -264,6 +278,7 @@ impl<'a> Frame<'a> {
                 z: wide(c.z),
             };
             if self.mirror.active() {
+                let normal = normal64();
                 // The bounce is a ray of its own per sample: lane by lane.
                 let lane = |v: &Vec3Lanes, i: usize| DVec3::new(v.x.0[i], v.y.0[i], v.z.0[i]);
                 for i in (0..LANES).filter(|&i| mine.at(i)) {

@@ -31,8 +31,8 @@ fn plain(scene: &Scene, w: u32, h: u32, n: usize) -> (Vec<u8>, Vec<bool>) {
                 for sx in 0..n {
                     let fx = x as f64 + (sx as f64 + 0.5) / n as f64;
                     let fy = y as f64 + (sy as f64 + 0.5) / n as f64;
-                    sum += match caster.cast(fx, fy) {
-                        Some(hit) => {
+                    sum += match caster.cast_with_gradient(fx, fy) {
+                        Some((hit, gradient)) => {
                             any = true;
                             let params = &caster.targets[hit.object].params;
                             let v3 = |v: DVec3| V3::<f32>::from_vec3(v.as_vec3());
@@ -41,7 +41,7 @@ fn plain(scene: &Scene, w: u32, h: u32, n: usize) -> (Vec<u8>, Vec<bool>) {
                                 params,
                                 &lighting,
                                 v3(hit.point),
-                                v3(hit.normal),
+                                V3::from_vec3(shading_normal(gradient)),
                                 v3(d),
                             )
                             .vec3()
@@ -142,6 +142,49 @@ fn an_ellipsoid_equals_the_plain_path() {
         DVec3::new(1.5, 1.0, 0.5),
     ));
     assert!(check(&s, 88, 72, 4) > 1000);
+}
+
+#[test]
+fn extreme_scales_equal_the_plain_path() {
+    // A sphere a millionth of a unit across (its gradients ~1e12 after the
+    // normal matrix: the `f32` shading normal) and ones so small or large
+    // that the gradient's squared length leaves `SHADING_LEN2` (the `f64`
+    // normalization first); the camera is scaled with it.
+    for scale in [1e-6, 1e-18, 1e18] {
+        let mut s = Scene::with_object(Object::new(uv_sphere(16, 8).unwrap()).with_trs(
+            DVec3::ZERO,
+            DQuat::IDENTITY,
+            DVec3::new(scale, 0.7 * scale, scale),
+        ));
+        s.camera.eye *= scale;
+        s.camera.near *= scale;
+        s.camera.far *= scale;
+        assert!(check(&s, 40, 32, 2) > 300, "scale {scale}");
+    }
+}
+
+#[test]
+fn the_shading_normal_is_unit_and_follows_the_gradient() {
+    let (lo, hi) = SHADING_LEN2;
+    for v in [
+        DVec3::new(0.3, -2.0, 0.5),
+        DVec3::new(1e-14, 3e-15, -2e-15),
+        DVec3::new(4e14, -1e14, 2e13),
+        DVec3::new(1e-20, 0.0, 0.0),
+        DVec3::new(-3e25, 1e25, 0.0),
+        DVec3::new(1.0, 1e-30, 0.0),
+    ] {
+        let len2 = v.length_squared();
+        let n = shading_normal(v).as_dvec3();
+        assert!((n.length() - 1.0).abs() < 3e-7, "{v}: {n}");
+        assert!((n - v.normalize()).length() < 3e-7, "{v}: {n}");
+        if !(len2 > lo && len2 < hi) {
+            // Normalized in f64 first: the correctly rounded unit vector.
+            assert_eq!(n.as_vec3(), v.normalize().as_vec3(), "{v}");
+        }
+    }
+    assert_eq!(shading_normal(DVec3::ZERO), Vec3::Z);
+    assert_eq!(shading_normal(DVec3::splat(f64::NAN)), Vec3::Z);
 }
 
 #[test]
