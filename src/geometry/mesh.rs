@@ -28,6 +28,57 @@ pub(crate) fn weld_key(p: Vec3) -> [u32; 3] {
     [q.x.to_bits(), q.y.to_bits(), q.z.to_bits()]
 }
 
+/// [`Mesh::is_closed`]: welds equal positions, then checks that every
+/// undirected edge of a non-degenerate triangle is used exactly once in
+/// each direction.
+///
+/// By sorting, not hashing: with the standard hasher the edge map of the
+/// Stanford bunny took 73 M instructions of its first frame.
+fn closed(positions: &[Vec3], triangles: &[[u32; 3]]) -> bool {
+    let weld = weld_ids(positions);
+    // Each edge a→b as `min << 32 | max`, in `forward` where a < b and in
+    // `backward` where a > b: closed means the two hold the same edges,
+    // each once.
+    let mut forward = Vec::with_capacity(triangles.len() * 3 / 2);
+    let mut backward = Vec::with_capacity(triangles.len() * 3 / 2);
+    for t in triangles {
+        let w = t.map(|i| weld[i as usize]);
+        if w[0] == w[1] || w[1] == w[2] || w[2] == w[0] {
+            // Collapsed after welding: contributes no surface.
+            continue;
+        }
+        for k in 0..3 {
+            let (a, b) = (w[k], w[(k + 1) % 3]);
+            let key = |lo: u32, hi: u32| u64::from(lo) << 32 | u64::from(hi);
+            if a < b {
+                forward.push(key(a, b));
+            } else {
+                backward.push(key(b, a));
+            }
+        }
+    }
+    forward.sort_unstable();
+    backward.sort_unstable();
+    !forward.is_empty() && forward == backward && forward.windows(2).all(|p| p[0] < p[1])
+}
+
+/// Per position, an id shared exactly by the positions of equal
+/// [`weld_key`].
+fn weld_ids(positions: &[Vec3]) -> Vec<u32> {
+    let keys: Vec<[u32; 3]> = positions.iter().map(|&p| weld_key(p)).collect();
+    let mut order: Vec<u32> = (0..positions.len() as u32).collect();
+    order.sort_unstable_by_key(|&i| keys[i as usize]);
+    let mut ids = vec![0; positions.len()];
+    let mut next = 0;
+    for (j, &i) in order.iter().enumerate() {
+        if j > 0 && keys[i as usize] != keys[order[j - 1] as usize] {
+            next += 1;
+        }
+        ids[i as usize] = next;
+    }
+    ids
+}
+
 /// An indexed triangle mesh with one normal per vertex.
 ///
 /// A vertex is a (position, normal) pair, as a GPU sees it: a seam where the
@@ -234,35 +285,9 @@ impl Mesh {
     /// two triangles, once in each direction. From outside, such a mesh
     /// never shows a back face.
     pub fn is_closed(&self) -> bool {
-        *self.closed.get_or_init(|| {
-            let mut slot = std::collections::HashMap::with_capacity(self.positions.len());
-            let weld: Vec<u32> = self
-                .positions
-                .iter()
-                .map(|p| {
-                    let next = slot.len() as u32;
-                    *slot.entry(weld_key(*p)).or_insert(next)
-                })
-                .collect();
-            let mut edges: std::collections::HashMap<(u32, u32), i32> =
-                std::collections::HashMap::new();
-            for t in &self.triangles {
-                let w = t.map(|i| weld[i as usize]);
-                if w[0] == w[1] || w[1] == w[2] || w[2] == w[0] {
-                    // Collapsed after welding: contributes no surface.
-                    continue;
-                }
-                for k in 0..3 {
-                    let (a, b) = (w[k], w[(k + 1) % 3]);
-                    // +1 for a→b, −1 for b→a, counted on the sorted pair;
-                    // also count uses to reject edges shared by four faces.
-                    let e = edges.entry((a.min(b), a.max(b))).or_insert(0);
-                    *e += if a < b { 1 } else { 1 << 8 };
-                }
-            }
-            // Each undirected edge: exactly one use in each direction.
-            !edges.is_empty() && edges.values().all(|&c| c == 1 + (1 << 8))
-        })
+        *self
+            .closed
+            .get_or_init(|| closed(&self.positions, &self.triangles))
     }
 
     /// The analytic surface, if the mesh approximates one.
@@ -323,5 +348,89 @@ impl Mesh {
             self.triangles.clone()
         };
         Mesh::new(self.name.clone(), positions, normals, triangles)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geometry::{cube, icosphere, torus, uv_sphere};
+
+    /// The oracle: every undirected edge counted by direction, pair by
+    /// pair, no hashing, no sorting (quadratic: small meshes only).
+    fn closed_by_counting(positions: &[Vec3], triangles: &[[u32; 3]]) -> bool {
+        let same =
+            |a: u32, b: u32| weld_key(positions[a as usize]) == weld_key(positions[b as usize]);
+        let edges: Vec<(u32, u32)> = triangles
+            .iter()
+            .filter(|t| !(same(t[0], t[1]) || same(t[1], t[2]) || same(t[2], t[0])))
+            .flat_map(|t| [(t[0], t[1]), (t[1], t[2]), (t[2], t[0])])
+            .collect();
+        !edges.is_empty()
+            && edges.iter().all(|&(a, b)| {
+                let along = edges
+                    .iter()
+                    .filter(|&&(c, d)| same(a, c) && same(b, d))
+                    .count();
+                let against = edges
+                    .iter()
+                    .filter(|&&(c, d)| same(a, d) && same(b, c))
+                    .count();
+                along == 1 && against == 1
+            })
+    }
+
+    #[test]
+    fn closed_meshes_and_every_one_triangle_break_of_them() {
+        let meshes = [
+            cube().unwrap(),
+            uv_sphere(6, 4).unwrap(),
+            icosphere(1).unwrap(),
+            torus(6, 4).unwrap(),
+        ];
+        for m in &meshes {
+            let (p, t) = (m.positions(), m.triangles());
+            assert!(closed(p, t) && closed_by_counting(p, t), "{}", m.name());
+            for i in 0..t.len() {
+                let mut removed = t.to_vec();
+                removed.remove(i);
+                let mut flipped = t.to_vec();
+                flipped[i].swap(0, 1);
+                let mut doubled = t.to_vec();
+                doubled.push(t[i]);
+                let mut twice = t.to_vec();
+                twice.push(t[i]);
+                twice.push([t[i][0], t[i][2], t[i][1]]);
+                for (what, tris) in [
+                    ("removed", removed),
+                    ("flipped", flipped),
+                    ("doubled", doubled),
+                    ("twice", twice),
+                ] {
+                    assert_eq!(closed(p, &tris), closed_by_counting(p, &tris), "{what} {i}");
+                    assert!(!closed(p, &tris), "{} {what} {i}", m.name());
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn welding_and_degenerate_triangles() {
+        // A tetrahedron whose corners repeat (as at seams), plus a
+        // triangle collapsed after welding: still closed.
+        let v = [
+            Vec3::ZERO,
+            Vec3::X,
+            Vec3::Y,
+            Vec3::Z,
+            Vec3::X,
+            Vec3::new(-0.0, 0.0, 0.0),
+        ];
+        let t = [[0, 2, 1], [5, 1, 3], [4, 2, 3], [0, 3, 2], [0, 4, 5]];
+        assert!(closed(&v, &t));
+        assert!(closed_by_counting(&v, &t));
+        // Only degenerate triangles: no surface, not closed.
+        assert!(!closed(&v, &[[0, 5, 1]]));
+        assert!(!closed(&v, &[]));
     }
 }
