@@ -544,6 +544,26 @@ fn limits_are_enforced() {
     assert!(get(s.addr(), "/api/render?width=1025")
         .text()
         .contains("limit of 1024"));
+    // Tessellation is counted before it is built: 16,128 triangles times
+    // 4⁶ would be 66.1 million, under the library's limit but 32 times
+    // explore's. Refused without building them (which takes over a
+    // gigabyte: this process's peak memory shows whether it happened).
+    let peak = peak_kib();
+    let r = get(s.addr(), "/api/render?mesh=sphere:128x64&tessellate=6");
+    assert_eq!(r.status, 400, "{}", r.text());
+    assert!(
+        r.text()
+            .contains("66060288 triangles are over explore's limit"),
+        "{}",
+        r.text()
+    );
+    assert!(peak_kib() < peak + 300_000, "{} KiB", peak_kib() - peak);
+    // Within it, tessellation renders.
+    let r = get(
+        s.addr(),
+        "/api/render?shading=phong&width=64&height=64&tessellate=2",
+    );
+    assert_eq!(r.status, 200, "{}", r.text());
     // 1024 is allowed.
     let r = get(s.addr(), "/api/render?shading=gouraud&width=1024&height=16");
     assert_eq!(r.status, 200);
@@ -648,14 +668,24 @@ fn a_panic_answers_500_and_the_server_goes_on() {
     s.stop();
 }
 
-/// Resident memory of this process, in KiB.
-fn rss_kib() -> u64 {
+/// A field of this process's `/proc/self/status`, in KiB.
+fn status_kib(field: &str) -> u64 {
     let status = std::fs::read_to_string("/proc/self/status").unwrap();
     status
         .lines()
-        .find_map(|l| l.strip_prefix("VmRSS:"))
+        .find_map(|l| l.strip_prefix(field)?.strip_prefix(':'))
         .and_then(|v| v.trim().trim_end_matches("kB").trim().parse().ok())
         .unwrap()
+}
+
+/// Resident memory of this process, in KiB.
+fn rss_kib() -> u64 {
+    status_kib("VmRSS")
+}
+
+/// Peak resident memory of this process, in KiB.
+fn peak_kib() -> u64 {
+    status_kib("VmHWM")
 }
 
 /// Sends `n` requests at once from `n` threads; every one must get a

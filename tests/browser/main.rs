@@ -366,6 +366,32 @@ fn the_page_shows_the_modes_and_follows_the_light() {
     );
     let eye = d.script("return new URLSearchParams(location.search).get('eye');");
     assert!(eye.is_string(), "the camera moved: {eye}");
+    // The mirror, a crease and Phong tessellation, each from its control:
+    // each reaches the URL and changes the panels it should.
+    for (id, value, event, changes) in [
+        ("mirror", "0.5", "input", ["phong", "ref"]),
+        ("crease", "15", "change", ["gouraud", "phong"]),
+        ("tessellate", "2", "input", ["flat", "gouraud"]),
+    ] {
+        let before = snapshot(&d);
+        d.script(&format!(
+            "const e = document.getElementById('{id}'); e.value = '{value}'; \
+             e.dispatchEvent(new Event('{event}')); return true;"
+        ));
+        settled(&d);
+        d.wait_for(
+            &format!("return new URLSearchParams(location.search).get('{id}') === '{value}';"),
+            &format!("{id}={value} in the URL"),
+            Duration::from_secs(10),
+        );
+        let after = snapshot(&d);
+        for m in changes {
+            assert_ne!(
+                before["panels"][m], after["panels"][m],
+                "{id} = {value}: {m} did not change"
+            );
+        }
+    }
     // exact-hit back on, for the screenshot: every mode again.
     let box_hit = d.element("#modes input[value='exact-hit']");
     d.call(

@@ -412,17 +412,38 @@ impl Request {
     fn build(&self) -> Result<BuiltScene, ApiError> {
         // The command line's own scene building: every scene flag it
         // knows, and its error messages.
-        let built = self.scene.build().map_err(|e| bad(format!("{e:#}")))?;
-        let triangles: u64 = built
-            .scene
-            .objects
-            .iter()
-            .map(|o| o.mesh.triangles().len() as u64)
-            .sum();
-        if triangles > MAX_TRIANGLES {
-            return Err(bad(format!(
+        let build = |scene: &SceneArgs| scene.build().map_err(|e| bad(format!("{e:#}")));
+        let count = |built: &BuiltScene| -> u64 {
+            built
+                .scene
+                .objects
+                .iter()
+                .map(|o| o.mesh.triangles().len() as u64)
+                .sum()
+        };
+        let over = |triangles: u64| {
+            bad(format!(
                 "the scene's {triangles} triangles are over explore's limit of {MAX_TRIANGLES}"
-            )));
+            ))
+        };
+        // Tessellation multiplies the triangles by 4 per level as the mesh
+        // is built, up to the library's limit (32 times explore's): count
+        // the scene without it first, so that no request makes the server
+        // build tens of millions of triangles only to refuse them.
+        if let Some(levels @ 1..) = self.scene.tessellate {
+            let plain = SceneArgs {
+                tessellate: None,
+                ..self.scene.clone()
+            };
+            let planned = count(&build(&plain)?).saturating_mul(1 << (2 * levels.min(16)));
+            if planned > MAX_TRIANGLES {
+                return Err(over(planned));
+            }
+        }
+        let built = build(&self.scene)?;
+        let triangles = count(&built);
+        if triangles > MAX_TRIANGLES {
+            return Err(over(triangles));
         }
         Ok(built)
     }

@@ -9,6 +9,7 @@ const DEFAULTS = {
   mesh: 'sphere:16x8', width: '512', height: '512', eye: '0,0,3', target: '0,0,0', up: '0,1,0',
   fov: '45', 'model-scale': '1,1,1', 'light-dir': '1,1,1', albedo: '0.8,0.2,0.2', ambient: '0.05',
   kd: '1', ks: '0.5', shininess: '64', specular: 'phong', 'vertex-normals': '',
+  crease: '', tessellate: '0', mirror: '0', 'reflection-fix': 'geometric',
 };
 const SCENE_KEYS = Object.keys(DEFAULTS);
 // The raster modes the server offers (from /api/info), in the sheets'
@@ -550,15 +551,24 @@ function setup() {
       changed({ t0: t, timed: true });
     });
   }
-  const vn = $('vertex-normals');
-  vn.addEventListener('change', () => { state['vertex-normals'] = vn.value; changed(); });
-  refreshers.push(() => { vn.value = state['vertex-normals']; });
+  for (const k of ['vertex-normals', 'crease', 'specular', 'reflection-fix']) {
+    const sel = $(k);
+    sel.addEventListener('change', () => { state[k] = sel.value; changed(); });
+    refreshers.push(() => {
+      // A value from the URL that the list lacks (a crease of 20°, say)
+      // gets an option of its own.
+      if (![...sel.options].some((o) => o.value === state[k])) {
+        const o = document.createElement('option');
+        o.value = state[k];
+        o.textContent = state[k];
+        sel.append(o);
+      }
+      sel.value = state[k];
+    });
+  }
   ['x', 'y', 'z'].forEach((c, i) => refreshers.push(bindSlider('scale-' + c, () => vec(state['model-scale'])[i], (v) => setComponent('model-scale', i, v))));
   ['r', 'g', 'b'].forEach((c, i) => refreshers.push(bindSlider('albedo-' + c, () => vec(state.albedo)[i], (v) => setComponent('albedo', i, v))));
-  for (const k of ['ambient', 'kd', 'ks', 'shininess', 'fov']) refreshers.push(bindSlider(k, () => state[k], (v) => { state[k] = v; }));
-  const spec = $('specular');
-  spec.addEventListener('change', () => { state.specular = spec.value; changed(); });
-  refreshers.push(() => { spec.value = state.specular; });
+  for (const k of ['ambient', 'kd', 'ks', 'shininess', 'mirror', 'tessellate', 'fov']) refreshers.push(bindSlider(k, () => state[k], (v) => { state[k] = v; }));
   const size = $('size');
   size.addEventListener('change', () => { state.width = size.value; state.height = size.value; changed(); });
   refreshers.push(() => { size.value = state.width; });
