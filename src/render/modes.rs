@@ -178,13 +178,19 @@ pub(crate) trait Mode: Sync {
     ) -> [V3<R>; 2];
 
     /// Linear colour of one pixel or eight ([`Real`]), clamped, from
-    /// interpolated varyings. `LOBE` agrees with `o.lobe`.
+    /// interpolated varyings. `LOBE` agrees with `o.lobe`. By default (the
+    /// per-pixel modes) the lighting equation at the mode's
+    /// [`surface`](Mode::surface).
+    #[inline(always)]
     fn fragment<R: Real, const LOBE: u8>(
         l: &Lighting,
         o: &ObjectUniforms,
         v: &[R; MAX_VARYINGS],
         face: V3<R>,
-    ) -> V3<R>;
+    ) -> V3<R> {
+        let (p, n) = Self::surface(o, v, face);
+        shade_lanes::<R, LOBE>(&o.params, l, p, n)
+    }
 }
 
 #[inline(always)]
@@ -224,16 +230,6 @@ impl Mode for Flat {
         _: V3<R>,
     ) -> [V3<R>; 2] {
         [world, V3::splat(Vec3::ZERO)]
-    }
-    #[inline(always)]
-    fn fragment<R: Real, const LOBE: u8>(
-        l: &Lighting,
-        o: &ObjectUniforms,
-        v: &[R; MAX_VARYINGS],
-        face: V3<R>,
-    ) -> V3<R> {
-        let (p, n) = Self::surface(o, v, face);
-        shade_lanes::<R, LOBE>(&o.params, l, p, n)
     }
     #[inline(always)]
     fn surface<R: Real>(_: &ObjectUniforms, v: &[R; MAX_VARYINGS], face: V3<R>) -> (V3<R>, V3<R>) {
@@ -290,16 +286,6 @@ impl Mode for Phong {
         [world, normal]
     }
     #[inline(always)]
-    fn fragment<R: Real, const LOBE: u8>(
-        l: &Lighting,
-        o: &ObjectUniforms,
-        v: &[R; MAX_VARYINGS],
-        face: V3<R>,
-    ) -> V3<R> {
-        let (p, n) = Self::surface(o, v, face);
-        shade_lanes::<R, LOBE>(&o.params, l, p, n)
-    }
-    #[inline(always)]
     fn surface<R: Real>(_: &ObjectUniforms, v: &[R; MAX_VARYINGS], _: V3<R>) -> (V3<R>, V3<R>) {
         // Interpolated unit vectors are shorter than unit: renormalize.
         (v3(v, 0), v3(v, 3).normalize_or(V3::splat(Vec3::Z)))
@@ -320,16 +306,6 @@ impl Mode for Exact {
         object: V3<R>,
     ) -> [V3<R>; 2] {
         [world, object]
-    }
-    #[inline(always)]
-    fn fragment<R: Real, const LOBE: u8>(
-        l: &Lighting,
-        o: &ObjectUniforms,
-        v: &[R; MAX_VARYINGS],
-        face: V3<R>,
-    ) -> V3<R> {
-        let (p, n) = Self::surface(o, v, face);
-        shade_lanes::<R, LOBE>(&o.params, l, p, n)
     }
     #[inline(always)]
     fn surface<R: Real>(o: &ObjectUniforms, v: &[R; MAX_VARYINGS], _: V3<R>) -> (V3<R>, V3<R>) {
@@ -416,16 +392,6 @@ impl Mode for ExactHit {
         object: V3<R>,
     ) -> [V3<R>; 2] {
         [world, object]
-    }
-    #[inline(always)]
-    fn fragment<R: Real, const LOBE: u8>(
-        l: &Lighting,
-        o: &ObjectUniforms,
-        v: &[R; MAX_VARYINGS],
-        face: V3<R>,
-    ) -> V3<R> {
-        let (p, n) = Self::surface(o, v, face);
-        shade_lanes::<R, LOBE>(&o.params, l, p, n)
     }
     #[inline(always)]
     fn surface<R: Real>(o: &ObjectUniforms, v: &[R; MAX_VARYINGS], _: V3<R>) -> (V3<R>, V3<R>) {

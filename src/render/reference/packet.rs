@@ -188,8 +188,9 @@ impl<'a> Frame<'a> {
             // The samples of a pixel, in order; eight pixels at a time
             // (those past `tw` read padding and are dropped).
             match n {
-                4 => row.add_to::<4>(&mut sum, &mut any),
-                _ => row.add_to_n(n, &mut sum, &mut any),
+                // The default count, known here: the sums become vector code.
+                4 => row.add_to(4, &mut sum, &mut any),
+                _ => row.add_to(n, &mut sum, &mut any),
             }
         }
         for (px, p) in out.chunks_exact_mut(4).enumerate() {
@@ -319,28 +320,12 @@ impl Default for SampleRow {
 }
 
 impl SampleRow {
-    /// Adds each pixel's `N` samples of this row to its sums, in sample
-    /// order (the order of the per-sample loop, so the same bits). With `N`
-    /// known the loop over pixels becomes vector code.
+    /// Adds each pixel's `n` samples of this row to its sums, in sample
+    /// order (the order of the per-sample loop, so the same bits). Called
+    /// with a literal `n` and inlined, the loop over pixels becomes vector
+    /// code.
     #[inline(always)]
-    fn add_to<const N: usize>(&self, sum: &mut [[f64; TILE]; 3], any: &mut [u64; TILE]) {
-        for (s, c) in sum.iter_mut().zip(&self.c) {
-            for (px, a) in s.iter_mut().enumerate() {
-                for sx in 0..N {
-                    *a += c[px * N + sx];
-                }
-            }
-        }
-        for (px, a) in any.iter_mut().enumerate() {
-            for sx in 0..N {
-                *a |= self.hit[px * N + sx];
-            }
-        }
-    }
-
-    /// [`add_to`](Self::add_to) for any `n`.
-    #[inline(always)]
-    fn add_to_n(&self, n: usize, sum: &mut [[f64; TILE]; 3], any: &mut [u64; TILE]) {
+    fn add_to(&self, n: usize, sum: &mut [[f64; TILE]; 3], any: &mut [u64; TILE]) {
         for (s, c) in sum.iter_mut().zip(&self.c) {
             for (px, a) in s.iter_mut().enumerate() {
                 for sx in 0..n {
