@@ -30,9 +30,11 @@ SKIPS = [
     ("one_phong", "one sphere, phong, ks 0.5 (baseline)"),
     ("ten_back_to_front", "ten spheres back to front (nearest last)"),
     ("ten_front_to_back", "ten spheres front to back (nearest first)"),
+    ("ten_merged_back_to_front", "ten spheres in one OBJ, back to front"),
     ("one_phong_ks0", "one sphere, phong, ks 0"),
     ("one_gouraud", "one sphere, gouraud, ks 0.5"),
     ("one_gouraud_ks0", "one sphere, gouraud, ks 0"),
+    ("one_exact_hit", "one sphere, exact-hit, ks 0.5"),
 ]
 
 
