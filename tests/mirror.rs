@@ -589,3 +589,44 @@ fn bad_mirror_flags_are_refused() {
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// The reference's bounce is scale-free: a mirror sphere and a torus that
+/// sees itself, scaled with their camera by 2^±40, give the same image bit
+/// for bit (with the bounce's start offset absolute, at 2^40 reflected
+/// rays met their own start, and at 2^-40 the torus missed itself).
+#[test]
+fn the_reference_mirror_is_the_same_at_any_power_of_two_scale() {
+    let opts = RenderOptions {
+        reference_samples: 2,
+        ..RenderOptions::new(48, 40, Shading::Reference)
+    };
+    let material = mirror_material(0.7, ReflectionFix::Geometric);
+    let sphere = Scene::with_object(
+        Object::new(uv_sphere(16, 8).unwrap())
+            .with_material(material)
+            .with_trs(
+                DVec3::new(0.3, -0.2, 0.1),
+                glam::DQuat::IDENTITY,
+                DVec3::new(1.0, 0.8, 1.2),
+            ),
+    );
+    let mut tor = Scene::with_object(Object::new(torus(48, 24).unwrap()).with_material(material));
+    tor.camera.eye = DVec3::new(0.0, 1.6, 2.2);
+    for (name, scene) in [("sphere", sphere), ("torus", tor)] {
+        let want = render(&scene, &opts);
+        for e in [40, -40] {
+            let k = 2f64.powi(e);
+            let mut big = scene.clone();
+            for o in &mut big.objects {
+                let m = o.model;
+                o.model = DAffine3::from_scale(DVec3::splat(k)) * m;
+            }
+            big.camera.eye *= k;
+            big.camera.target *= k;
+            big.camera.near *= k;
+            big.camera.far *= k;
+            let got = render(&big, &opts);
+            assert!(got == want, "{name} scaled by 2^{e}: the image changed");
+        }
+    }
+}

@@ -46,8 +46,8 @@ use shadelab::scene::{MAX_COORDINATE, MIN_NEAR};
 use shadelab::shade::encode_srgb8;
 use shadelab::simd::{with_isa, Isa};
 use shadelab::{
-    Camera, Cull, Image, Light, Material, Object, RenderOptions, Renderer, Scene, Shading, Skips,
-    SpecularModel,
+    Camera, Cull, Image, Light, Material, Object, ReflectionFix, RenderOptions, Renderer, Scene,
+    Shading, Skips, SpecularModel,
 };
 
 /// splitmix64: a fast, well-mixed generator; a case is its seed.
@@ -227,7 +227,17 @@ fn material(rng: &mut Rng) -> Material {
         } else {
             SpecularModel::Blinn
         },
-        ..Material::default()
+        // The mirror term in a quarter of the materials, under either fix.
+        mirror: if rng.chance(0.25) {
+            rng.range(0.0, 1.0) as f32
+        } else {
+            0.0
+        },
+        reflection_fix: if rng.chance(0.5) {
+            ReflectionFix::Geometric
+        } else {
+            ReflectionFix::None
+        },
     }
 }
 
@@ -968,6 +978,10 @@ impl Ctx<'_> {
                 let amb = m.ambient * m.albedo[c];
                 floor[c] = floor[c].min(amb);
                 let top = amb + light[c] * (m.kd * m.albedo[c] + m.ks);
+                // The mirror term adds up to K times the environment (or,
+                // in the reference, another object), and the sum is
+                // clamped: only the ceiling moves.
+                let top = if m.mirror > 0.0 { 1.0 } else { top };
                 ceiling[c] = ceiling[c].max(top);
             }
         }

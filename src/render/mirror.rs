@@ -5,7 +5,8 @@
 //! `n` (`r = 2(n·v)n − v`, which never points below the true surface where
 //! the surface faces the eye) and cast from `p` against every object's
 //! analytic surface, the one it leaves included (a torus sees itself).
-//! The nearest hit beyond 10⁻⁶ (world units) is shaded with the lighting
+//! The nearest hit beyond 10⁻⁶ of the scene's scale there (see
+//! [`T_MIN`]) is shaded with the lighting
 //! equation of its own material seen from `p` (no mirror term of its own:
 //! one bounce), a miss sees the [environment](crate::shade::environment).
 //! The reflecting material's `mirror` factor scales the result; its
@@ -20,8 +21,13 @@ use crate::shade::environment::environment;
 use crate::shade::equation::shade_from;
 use crate::shade::{Lighting, SurfaceParams};
 
-/// Reflected rays start this far (world units) from the surface they leave,
-/// so that it does not hit itself at its own starting point.
+/// Reflected rays start this far from the surface they leave, so that it
+/// does not hit itself at its own starting point, relative to the scale
+/// there: the larger of the point's largest coordinate and the object's
+/// largest model axis. Relative, so that a scene scaled by a power of two
+/// reflects the same (an absolute 10⁻⁶ was below the rounding of the hit
+/// point in a scene scaled by 2⁴⁶, where reflected rays hit their own
+/// start, and above a whole object scaled by 2⁻³⁰).
 const T_MIN: f64 = 1e-6;
 
 struct Target {
@@ -30,6 +36,8 @@ struct Target {
     normal_matrix: DMat3,
     params: SurfaceParams,
     mirror: f32,
+    /// The length of the longest model axis: the object's scale.
+    scale: f64,
 }
 
 /// The scene as the reference's reflected rays see it.
@@ -57,6 +65,14 @@ impl ReferenceMirror {
                     normal_matrix: o.normal_matrix()?,
                     params: SurfaceParams::new(&o.material),
                     mirror: o.material.mirror,
+                    scale: [
+                        o.model.matrix3.x_axis,
+                        o.model.matrix3.y_axis,
+                        o.model.matrix3.z_axis,
+                    ]
+                    .map(DVec3::length)
+                    .into_iter()
+                    .fold(0.0, f64::max),
                 })
             })
             .collect::<Result<Vec<_>>>()?;
@@ -82,19 +98,20 @@ impl ReferenceMirror {
         if !self.any || k <= 0.0 {
             return local;
         }
-        let radiance = reference_mirror(self, point, normal, self.eye);
+        let t_min = T_MIN * point.abs().max_element().max(self.targets[object].scale);
+        let radiance = reference_mirror(self, point, normal, self.eye, t_min);
         (local + k * radiance).clamp(Vec3::ZERO, Vec3::ONE)
     }
 
     /// The nearest hit of the ray `origin + t·dir` (world) beyond
-    /// [`T_MIN`]: (t, object).
-    pub(crate) fn cast(&self, origin: DVec3, dir: DVec3) -> Option<(f64, usize)> {
+    /// `t_min`: (t, object).
+    pub(crate) fn cast(&self, origin: DVec3, dir: DVec3, t_min: f64) -> Option<(f64, usize)> {
         let mut best: Option<(f64, usize)> = None;
         for (k, t) in self.targets.iter().enumerate() {
             let o = t.world_to_object.transform_point3(origin);
             let d = t.world_to_object.transform_vector3(dir);
             // An affine map keeps the ray parameter: hits compare across objects.
-            if let Some(hit) = t.surface.intersect(o, d, T_MIN) {
+            if let Some(hit) = t.surface.intersect(o, d, t_min) {
                 if best.is_none_or(|b| hit < b.0) {
                     best = Some((hit, k));
                 }
@@ -106,16 +123,17 @@ impl ReferenceMirror {
 
 /// The radiance the reflected view ray at `point` (unit true normal
 /// `normal`, viewer at `eye`) brings back: the shading of the first
-/// surface it hits, seen from `point`, or the environment.
+/// surface it hits beyond `t_min`, seen from `point`, or the environment.
 pub(crate) fn reference_mirror(
     scene: &ReferenceMirror,
     point: DVec3,
     normal: DVec3,
     eye: DVec3,
+    t_min: f64,
 ) -> Vec3 {
     let v = (eye - point).normalize_or(DVec3::Z);
     let r = 2.0 * normal.dot(v) * normal - v;
-    match scene.cast(point, r) {
+    match scene.cast(point, r, t_min) {
         Some((t, k)) => {
             let tg = &scene.targets[k];
             let q = point + t * r;
