@@ -302,6 +302,26 @@ fn obj_meshes_come_from_the_mesh_dir_by_name_only() {
         png(&ok.body).as_raw(),
         image::open(&out).unwrap().to_rgba8().as_raw()
     );
+    // The server keeps prepared meshes between requests; a file changed
+    // on disk is read again: the pixels follow it.
+    let again = get(
+        s.addr(),
+        &format!("/api/render?shading=gouraud&mesh=ball.obj&{size}"),
+    );
+    assert_eq!(again.body, ok.body);
+    shadelab::geometry::MeshSpec::parse("icosphere:1")
+        .unwrap()
+        .load()
+        .unwrap()
+        .save_obj(&dir.join("ball.obj"))
+        .unwrap();
+    let changed = get(
+        s.addr(),
+        &format!("/api/render?shading=gouraud&mesh=ball.obj&{size}"),
+    );
+    assert_eq!(changed.status, 200, "{}", changed.text());
+    assert_ne!(changed.body, ok.body, "the old mesh was served");
+    mesh.save_obj(&dir.join("ball.obj")).unwrap();
     // A link that stays inside is followed.
     assert_eq!(
         get(s.addr(), &format!("/api/render?mesh=alias.obj&{size}")).status,

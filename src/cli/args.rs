@@ -245,6 +245,12 @@ impl SceneArgs {
         Ok(self.scene_file()?.build()?)
     }
 
+    /// [`build`](Self::build) with the meshes of `cache` (see
+    /// [`shadelab::scene::MeshCache`]).
+    pub fn build_cached(&self, cache: &shadelab::scene::MeshCache) -> Result<BuiltScene> {
+        Ok(self.scene_file()?.build_cached(cache)?)
+    }
+
     /// A label for the scene's mesh(es).
     pub fn mesh_label(built: &BuiltScene) -> String {
         let names: Vec<&str> = built.scene.objects.iter().map(|o| o.mesh.name()).collect();

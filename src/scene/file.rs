@@ -65,16 +65,47 @@ use std::sync::Arc;
 use glam::{DAffine3, DQuat, DVec3, Vec3};
 use serde::{Deserialize, Serialize};
 
+use super::meshes::{MeshCache, MeshKey as CacheKey};
 use super::{Camera, Light, Material, Object, ReflectionFix, Scene, SpecularModel};
 use crate::error::{clip, Error, Result};
 use crate::geometry::{
-    check_crease, phong_tessellate, with_crease, MeshSpec, VertexNormals, MAX_TESSELLATE,
+    check_crease, phong_tessellate, with_crease, Mesh, MeshSpec, VertexNormals, MAX_TESSELLATE,
     MAX_TRIANGLES, MAX_VERTICES,
 };
 
 /// A built mesh as scene objects share it: spec, vertex normals, crease
 /// angle (bits) and tessellation levels.
 type MeshKey = (String, VertexNormals, Option<u64>, u32);
+
+/// `spec` loaded and prepared: its vertex normals (split at `crease`),
+/// then `levels` of Phong tessellation; each step from `cache` where it
+/// holds it (the untessellated mesh too, which a tessellated build of the
+/// same spec starts from).
+fn prepare(
+    spec: &MeshSpec,
+    normals: VertexNormals,
+    crease: Option<f64>,
+    levels: u32,
+    cache: Option<&MeshCache>,
+) -> Result<Arc<Mesh>> {
+    let key = cache.and_then(|_| CacheKey::new(spec, normals, crease, levels));
+    let base_key = key.as_ref().map(CacheKey::untessellated);
+    let smooth = || {
+        MeshCache::get_or_make(cache, base_key.as_ref(), || {
+            let loaded = spec.load()?;
+            match crease {
+                Some(deg) => with_crease(&loaded, normals, deg),
+                None => Ok(loaded.with_vertex_normals(normals)),
+            }
+        })
+    };
+    if levels == 0 {
+        return smooth();
+    }
+    MeshCache::get_or_make(cache, key.as_ref(), || {
+        phong_tessellate(&*smooth()?, levels)
+    })
+}
 
 /// The message for a crease angle out of range (flags and files).
 pub const CREASE_RANGE: &str = "the crease angle must be a number of degrees from 0 to 180";
@@ -340,6 +371,22 @@ impl SceneFile {
     /// than [`MAX_TRIANGLES`] triangles or [`MAX_VERTICES`] vertices over
     /// all objects (checked from a built-in spec before it is built).
     pub fn build(&self) -> Result<BuiltScene> {
+        self.build_with(None)
+    }
+
+    /// [`build`](Self::build), taking prepared meshes from `cache` and
+    /// keeping the ones it prepares there (an OBJ changed on disk since is
+    /// read again): for programs that build many scenes of the same meshes.
+    /// The scene is the same as `build`'s.
+    ///
+    /// # Errors
+    ///
+    /// Those of [`build`](Self::build).
+    pub fn build_cached(&self, cache: &MeshCache) -> Result<BuiltScene> {
+        self.build_with(Some(cache))
+    }
+
+    fn build_with(&self, cache: Option<&MeshCache>) -> Result<BuiltScene> {
         self.check_counts("scene")?;
         let bad = |key: &str, reason: &str| Error::value(key, reason);
         let vec3 = |key: &str, v: Option<[f64; 3]>, default: DVec3| -> Result<DVec3> {
@@ -462,16 +509,7 @@ impl SceneFile {
             let mesh = match meshes.get(&key) {
                 Some(m) => m.clone(),
                 None => {
-                    let loaded = spec.load()?;
-                    let smooth = match crease {
-                        Some(deg) => with_crease(&loaded, normals, deg)?,
-                        None => loaded.with_vertex_normals(normals),
-                    };
-                    let m = Arc::new(if levels > 0 {
-                        phong_tessellate(&smooth, levels)?
-                    } else {
-                        smooth
-                    });
+                    let m = prepare(&spec, normals, crease, levels, cache)?;
                     meshes.insert(key, m.clone());
                     m
                 }
@@ -620,5 +658,91 @@ mod tests {
         assert_eq!(b.scene.objects[0].mesh.name(), DEFAULT_MESH);
         assert_eq!(b.scene.lights, vec![Light::default()]);
         assert_eq!(b.scene.camera, Camera::default());
+    }
+
+    /// A folder of its own under the system's temporary folder.
+    fn scratch(name: &str) -> PathBuf {
+        let dir = std::env::temp_dir().join(format!("shadelab-{name}-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        dir
+    }
+
+    fn same_mesh(a: &Mesh, b: &Mesh) -> bool {
+        a.positions() == b.positions()
+            && a.normals() == b.normals()
+            && a.triangles() == b.triangles()
+    }
+
+    const TRIANGLE: &str = "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n";
+    const SQUARE: &str = "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 1 1 0\nf 1 2 3\nf 2 4 3\n";
+
+    #[test]
+    fn a_cached_build_shares_its_meshes_and_equals_the_plain_build() {
+        let dir = scratch("cache-share");
+        std::fs::write(dir.join("t.obj"), SQUARE).unwrap();
+        let text = "[[object]]\nmesh = 'sphere:12x6'\ncrease = 30\n\
+                    [[object]]\nmesh = 't.obj'\nvertex_normals = 'area'\n";
+        let mut f = SceneFile::parse(text).unwrap();
+        f.base_dir = Some(dir.clone());
+        let cache = MeshCache::new(8, u64::MAX);
+        let (a, b, plain) = (
+            f.build_cached(&cache).unwrap(),
+            f.build_cached(&cache).unwrap(),
+            f.build().unwrap(),
+        );
+        assert_eq!(cache.len(), 2);
+        for ((a, b), p) in a
+            .scene
+            .objects
+            .iter()
+            .zip(&b.scene.objects)
+            .zip(&plain.scene.objects)
+        {
+            assert!(
+                Arc::ptr_eq(&a.mesh, &b.mesh),
+                "the second build prepared {} again",
+                a.mesh.name()
+            );
+            assert!(same_mesh(&a.mesh, &p.mesh), "{}", a.mesh.name());
+            assert!(!Arc::ptr_eq(&a.mesh, &p.mesh));
+        }
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn an_obj_changed_on_disk_is_read_again() {
+        let dir = scratch("cache-changed");
+        let obj = dir.join("t.obj");
+        std::fs::write(&obj, TRIANGLE).unwrap();
+        let mut f = SceneFile::parse("[[object]]\nmesh = 't.obj'\n").unwrap();
+        f.base_dir = Some(dir.clone());
+        let cache = MeshCache::new(8, u64::MAX);
+        let triangles = |b: &BuiltScene| b.scene.objects[0].mesh.triangles().len();
+        assert_eq!(triangles(&f.build_cached(&cache).unwrap()), 1);
+        std::fs::write(&obj, SQUARE).unwrap();
+        assert_eq!(triangles(&f.build_cached(&cache).unwrap()), 2);
+        // Gone: the error of loading it, not the cached mesh.
+        std::fs::remove_file(&obj).unwrap();
+        assert!(f.build_cached(&cache).is_err());
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn a_tessellated_build_starts_from_the_cached_mesh() {
+        let cache = MeshCache::new(8, u64::MAX);
+        let plain = SceneFile::parse("[[object]]\nmesh = 'icosphere:1'\n").unwrap();
+        let tess = SceneFile::parse("[[object]]\nmesh = 'icosphere:1'\ntessellate = 2\n").unwrap();
+        let base = plain.build_cached(&cache).unwrap();
+        let t = tess.build_cached(&cache).unwrap();
+        // The untessellated mesh once, and the tessellated one.
+        assert_eq!(cache.len(), 2);
+        let t0 = &t.scene.objects[0].mesh;
+        assert_eq!(
+            t0.triangles().len(),
+            16 * base.scene.objects[0].mesh.triangles().len()
+        );
+        assert!(same_mesh(t0, &tess.build().unwrap().scene.objects[0].mesh));
+        let again = tess.build_cached(&cache).unwrap();
+        assert!(Arc::ptr_eq(t0, &again.scene.objects[0].mesh));
     }
 }

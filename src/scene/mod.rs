@@ -7,6 +7,7 @@ mod camera;
 pub mod file;
 mod light;
 mod material;
+mod meshes;
 mod transform;
 
 use std::sync::Arc;
@@ -16,6 +17,7 @@ use glam::{DAffine3, DMat3, Vec3};
 pub use camera::{Camera, MAX_COORDINATE, MIN_NEAR};
 pub use light::Light;
 pub use material::{Material, ReflectionFix, SpecularModel};
+pub use meshes::MeshCache;
 pub use transform::{normal_matrix, transform_normal, MAX_CONDITION};
 
 use crate::error::{clip, Error, Result};

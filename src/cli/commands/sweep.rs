@@ -9,6 +9,7 @@ use shadelab::compare::metrics::Figures;
 use shadelab::compare::sweep::{default_sweep_modes, sweep, Keep, Sweep, SweepMesh};
 use shadelab::compare::timing::FrameCount;
 use shadelab::geometry::MeshSpec;
+use shadelab::scene::MeshCache;
 use shadelab::Shading;
 
 use super::{
@@ -167,13 +168,16 @@ pub(super) fn run(a: SweepArgs) -> Result<()> {
     };
     let mut meshes = Vec::with_capacity(specs.len() * levels.len());
     let mut first = None;
+    // The tessellated curve starts from the meshes the first one loaded
+    // (every one is held by its curve anyway: the cache costs no memory).
+    let cache = MeshCache::new(2 * specs.len(), shadelab::geometry::MAX_TRIANGLES);
     for &tessellate in &levels {
         for spec in &specs {
             let parsed = MeshSpec::parse(spec).map_err(|e| anyhow!("--meshes: {e}"))?;
             let mut args = a.scene.clone();
             args.mesh = Some(spec.clone());
             args.tessellate = Some(tessellate);
-            let built = args.build()?;
+            let built = args.build_cached(&cache)?;
             let mut vertex_normals = match (a.scene.vertex_normals, parsed) {
                 (Some(v), _) => v.name().to_string(),
                 (None, MeshSpec::Obj(_)) => "from file".into(),

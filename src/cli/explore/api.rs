@@ -28,6 +28,7 @@ use shadelab::compare::timing::FrameCount;
 use shadelab::error::escape;
 use shadelab::geometry::MeshSpec;
 use shadelab::scene::file::BuiltScene;
+use shadelab::scene::MeshCache;
 use shadelab::{compare, Shading};
 
 use super::http::Response;
@@ -49,6 +50,8 @@ pub const MAX_LISTED: usize = 1000;
 const REFERENCES_KEPT: usize = 8;
 /// Per-mode measurements kept for heat maps (each up to 4 MiB).
 const MEASURES_KEPT: usize = 8;
+/// Prepared meshes kept (and at most [`MAX_TRIANGLES`] triangles in all).
+const MESHES_KEPT: usize = 8;
 
 /// State the routes share: the mesh folder, the caches, the thread count
 /// of slow work.
@@ -62,6 +65,9 @@ pub struct Shared {
     pub slow_threads: usize,
     references: Lru<Arc<ReferenceCell>>,
     measures: Lru<Arc<Measure>>,
+    /// The meshes of recent scenes, loaded and prepared: without them
+    /// every panel of every move parsed its OBJ again.
+    meshes: MeshCache,
 }
 
 impl Shared {
@@ -73,6 +79,7 @@ impl Shared {
             slow_threads,
             references: Lru::new(REFERENCES_KEPT),
             measures: Lru::new(MEASURES_KEPT),
+            meshes: MeshCache::new(MESHES_KEPT, MAX_TRIANGLES),
         }
     }
 }
@@ -409,10 +416,15 @@ pub fn mesh_files(dir: &Path) -> Vec<String> {
 
 impl Request {
     /// The scene, built as the command line builds it, within the limits.
-    fn build(&self) -> Result<BuiltScene, ApiError> {
+    fn build(&self, shared: &Shared) -> Result<BuiltScene, ApiError> {
         // The command line's own scene building: every scene flag it
-        // knows, and its error messages.
-        let build = |scene: &SceneArgs| scene.build().map_err(|e| bad(format!("{e:#}")));
+        // knows, and its error messages; the meshes prepared once, for
+        // every request that shows them.
+        let build = |scene: &SceneArgs| {
+            scene
+                .build_cached(&shared.meshes)
+                .map_err(|e| bad(format!("{e:#}")))
+        };
         let count = |built: &BuiltScene| -> u64 {
             built
                 .scene
@@ -473,7 +485,7 @@ impl Request {
 
     fn render(&self, shared: &Shared, w: &mut Worker<'_>) -> Result<Response, ApiError> {
         let shading = self.shading.unwrap_or(Shading::Phong);
-        let built = self.build()?;
+        let built = self.build(shared)?;
         if self.panic {
             panic!("the test-only panic parameter");
         }
@@ -561,7 +573,7 @@ impl Request {
     }
 
     fn figures(&self, shared: &Shared, w: &mut Worker<'_>) -> Result<Response, ApiError> {
-        let built = self.build()?;
+        let built = self.build(shared)?;
         let reference = self.reference(shared, w, &built)?;
         let modes = self.modes(&built, reference.shading)?;
         let mut out = Map::new();
@@ -594,7 +606,7 @@ impl Request {
         let shading = self
             .shading
             .ok_or_else(|| bad("/api/heatmap needs shading=MODE"))?;
-        let built = self.build()?;
+        let built = self.build(shared)?;
         let reference = self.reference(shared, w, &built)?;
         if shading == reference.shading || shading == Shading::Reference {
             return Err(bad(format!(
@@ -611,7 +623,7 @@ impl Request {
     }
 
     fn sheet(&self, shared: &Shared) -> Result<Response, ApiError> {
-        let built = self.build()?;
+        let built = self.build(shared)?;
         let scene = &built.scene;
         let modes = match &self.modes {
             Some(m) => m.clone(),
