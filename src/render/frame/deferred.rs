@@ -25,6 +25,16 @@ builds! {
     }
 }
 
+/// Groups interpolated before any of them is shaded. The interpolation of
+/// a group is a short chain of dependent loads and a division; in a loop
+/// of its own, the chains of neighbouring groups overlap, where between
+/// two fragments they ran one after the other.
+const BATCH: usize = 8;
+
+/// The pixels of a batch of groups.
+#[cfg(test)]
+pub(super) const BATCH_PIXELS: usize = BATCH * LANES;
+
 /// Deferred shading of a band's rows from its depth keys, eight pixels at
 /// a time (a short last group is padded with background), leaving every
 /// key read [`DepthKey::CLEAR`] for the next band. Groups wholly outside the
@@ -41,42 +51,67 @@ pub(super) fn shade_rows<M: Mode, const LOBE: u8, S: Simd>(
 ) -> usize {
     let w = ctx.width;
     let mut shaded = 0;
-    let (first, last) = (columns[0] as usize / LANES, columns[1] as usize / LANES);
+    let full = w / LANES;
+    let (first, last) = (
+        (columns[0] as usize / LANES).min(full),
+        (columns[1] as usize / LANES + 1).min(full),
+    );
+    let mut batch = [Interpolated::EMPTY; BATCH];
     for (r, (out_row, key_row)) in rows
         .chunks_exact_mut(4 * w)
         .zip(keys.chunks_exact_mut(w))
         .enumerate()
     {
         let y = y0 + r as i32;
-        let mut outs = out_row.chunks_exact_mut(4 * LANES);
-        let mut groups = key_row.chunks_exact_mut(LANES);
-        let mut x = 0;
-        for (g, (out, group)) in (&mut outs).zip(&mut groups).enumerate() {
-            if g < first || g > last {
-                fill(out, ctx.background);
-                x += LANES as i32;
-                continue;
+        let (out_full, out_rest) = out_row.split_at_mut(4 * LANES * full);
+        let (key_full, key_rest) = key_row.split_at_mut(LANES * full);
+        let (out_before, out_mid) = out_full.split_at_mut(4 * LANES * first);
+        let (out_mid, out_after) = out_mid.split_at_mut(4 * LANES * (last.max(first) - first));
+        fill(out_before, ctx.background);
+        fill(out_after, ctx.background);
+        let key_mid = &mut key_full[LANES * first..LANES * last.max(first)];
+        let mut x = (LANES * first) as i32;
+        for (outs, groups) in out_mid
+            .chunks_mut(4 * LANES * BATCH)
+            .zip(key_mid.chunks_mut(LANES * BATCH))
+        {
+            let n = groups.len() / LANES;
+            for (i, (slot, group)) in batch
+                .iter_mut()
+                .zip(groups.chunks_exact_mut(LANES))
+                .enumerate()
+            {
+                // As an array, so that clearing it is one store (not a call
+                // to memset: the clear key is 0).
+                let Ok(group) = <&mut [DepthKey; LANES]>::try_from(group) else {
+                    unreachable!("chunks of LANES")
+                };
+                let k = *group;
+                *group = [DepthKey::CLEAR; LANES];
+                interpolate_group::<M, LOBE, S>(
+                    simd,
+                    ctx,
+                    k,
+                    x + (i * LANES) as i32,
+                    y,
+                    &mut shaded,
+                    slot,
+                );
             }
-            // As an array, so that clearing it is one store (not a call
-            // to memset: the clear key is 0).
-            let Ok(group) = <&mut [DepthKey; LANES]>::try_from(group) else {
-                unreachable!("chunks of LANES")
-            };
-            let k = *group;
-            *group = [DepthKey::CLEAR; LANES];
-            let px = shade_group::<M, LOBE, S>(simd, ctx, k, x, y, &mut shaded);
-            for (o, p) in out.chunks_exact_mut(4).zip(px) {
-                o.copy_from_slice(&p.to_le_bytes());
+            for (slot, out) in batch[..n].iter().zip(outs.chunks_exact_mut(4 * LANES)) {
+                let px = finish_group::<M, LOBE, S>(simd, ctx, slot);
+                for (o, p) in out.chunks_exact_mut(4).zip(px) {
+                    o.copy_from_slice(&p.to_le_bytes());
+                }
             }
-            x += LANES as i32;
+            x += (n * LANES) as i32;
         }
-        let (out, group) = (outs.into_remainder(), groups.into_remainder());
-        if !group.is_empty() {
+        if !key_rest.is_empty() {
             let mut k = [DepthKey::CLEAR; LANES];
-            k[..group.len()].copy_from_slice(group);
-            group.fill(DepthKey::CLEAR);
-            let px = shade_group::<M, LOBE, S>(simd, ctx, k, x, y, &mut shaded);
-            for (o, p) in out.chunks_exact_mut(4).zip(px) {
+            k[..key_rest.len()].copy_from_slice(key_rest);
+            key_rest.fill(DepthKey::CLEAR);
+            let px = shade_group::<M, LOBE, S>(simd, ctx, k, (LANES * full) as i32, y, &mut shaded);
+            for (o, p) in out_rest.chunks_exact_mut(4).zip(px) {
                 o.copy_from_slice(&p.to_le_bytes());
             }
         }
@@ -152,14 +187,7 @@ fn with_mirror<M: Mode, R: Real>(
 
 /// Shades eight neighbouring pixels of a row from their depth keys into
 /// RGBA8 pixels (as little-endian `u32`s), adding the covered ones to
-/// `shaded`.
-///
-/// Interpolation runs once per distinct triangle of the group on all
-/// eight lanes (a run of eight mostly shows one to three triangles), with
-/// the lanes of other triangles masked off, using the very operations of
-/// [`interpolate`] so that forward and deferred shading give the same bits.
-/// The fragment then runs on all lanes at once when they show one object
-/// (the common case), else pixel by pixel through the same code.
+/// `shaded`: [`interpolate_group`], then [`finish_group`].
 #[inline(always)]
 pub(super) fn shade_group<M: Mode, const LOBE: u8, S: Simd>(
     simd: S,
@@ -169,18 +197,70 @@ pub(super) fn shade_group<M: Mode, const LOBE: u8, S: Simd>(
     y: i32,
     shaded: &mut usize,
 ) -> [u32; LANES] {
-    let background = u32::from_le_bytes(ctx.background);
+    let mut g = Interpolated::EMPTY;
+    interpolate_group::<M, LOBE, S>(simd, ctx, keys, x0, y, shaded, &mut g);
+    finish_group::<M, LOBE, S>(simd, ctx, &g)
+}
+
+/// A group of eight pixels between its interpolation and its fragment.
+#[derive(Clone, Copy)]
+pub(super) struct Interpolated {
+    var: [F8; MAX_VARYINGS],
+    face: [F8; 3],
+    tags: [u32; LANES],
+    /// All ones in lanes that show no triangle.
+    empty: [u32; LANES],
+    /// The object of the first triangle, [`NONE`] if no lane is covered.
+    object: u32,
+    /// Whether every covered lane shows that object.
+    one_object: bool,
+}
+
+impl Interpolated {
+    const EMPTY: Interpolated = Interpolated {
+        var: [F8([0.0; LANES]); MAX_VARYINGS],
+        face: [F8([0.0; LANES]); 3],
+        tags: [0; LANES],
+        empty: [u32::MAX; LANES],
+        object: NONE,
+        one_object: true,
+    };
+}
+
+/// The varyings of eight neighbouring pixels of a row from their depth
+/// keys, into `g`, adding the covered pixels to `shaded`.
+///
+/// Interpolation runs once per distinct triangle of the group on all
+/// eight lanes (a run of eight mostly shows one to three triangles), with
+/// the lanes of other triangles masked off, using the very operations of
+/// [`interpolate`] so that forward and deferred shading give the same bits.
+#[inline(always)]
+fn interpolate_group<M: Mode, const LOBE: u8, S: Simd>(
+    simd: S,
+    ctx: &Ctx,
+    keys: [DepthKey; LANES],
+    x0: i32,
+    y: i32,
+    shaded: &mut usize,
+    g: &mut Interpolated,
+) {
     let tags = keys.map(DepthKey::tag);
     let empty = tags.map(|t| if t == 0 { u32::MAX } else { 0 });
+    g.tags = tags;
+    g.empty = empty;
+    g.object = NONE;
+    g.one_object = true;
     let mut todo = !movemask(simd, empty) & ((1 << LANES) - 1);
     if todo == 0 {
-        return [background; LANES];
+        return;
     }
     *shaded += todo.count_ones() as usize;
-    let mut var = [F8::splat(0.0); MAX_VARYINGS];
-    let mut face = [F8::splat(0.0); 3];
-    let mut object = NONE;
-    let mut one_object = true;
+    let var = &mut g.var;
+    let face = &mut g.face;
+    *var = [F8::splat(0.0); MAX_VARYINGS];
+    if ctx.faces {
+        *face = [F8::splat(0.0); 3];
+    }
     let (xf, sy) = (x0 as f32, y as f32 + 0.5);
     // Without a specular lobe under directional lights the position is
     // not read: it stays 0.
@@ -211,18 +291,34 @@ pub(super) fn shade_group<M: Mode, const LOBE: u8, S: Simd>(
                 *slot = hit.select(simd, F8::splat(x), *slot);
             }
         }
-        if object == NONE {
-            object = tri.object;
-        } else if object != tri.object {
-            one_object = false;
+        if g.object == NONE {
+            g.object = tri.object;
+        } else if g.object != tri.object {
+            g.one_object = false;
         }
     }
-    let colour = if one_object {
-        let o = &ctx.objects[object as usize];
-        fragment::<M, F8, LOBE>(ctx, o, &var, V3::new(face[0], face[1], face[2]))
+}
+
+/// The fragment and the sRGB encoding of an interpolated group: on all
+/// lanes at once when they show one object (the common case), else pixel
+/// by pixel through the same code.
+#[inline(always)]
+fn finish_group<M: Mode, const LOBE: u8, S: Simd>(
+    simd: S,
+    ctx: &Ctx,
+    g: &Interpolated,
+) -> [u32; LANES] {
+    let background = u32::from_le_bytes(ctx.background);
+    if g.object == NONE {
+        return [background; LANES];
+    }
+    let (var, face) = (&g.var, &g.face);
+    let colour = if g.one_object {
+        let o = &ctx.objects[g.object as usize];
+        fragment::<M, F8, LOBE>(ctx, o, var, V3::new(face[0], face[1], face[2]))
     } else {
         let mut c = V3::<F8>::splat(Vec3::ZERO);
-        for (lane, &tag) in tags.iter().enumerate() {
+        for (lane, &tag) in g.tags.iter().enumerate() {
             if tag == 0 {
                 continue;
             }
@@ -235,13 +331,14 @@ pub(super) fn shade_group<M: Mode, const LOBE: u8, S: Simd>(
         c
     };
     let e = ctx.srgb;
-    let (r, g, b) = (
+    let (r, g2, b) = (
         e.encode_lanes(simd, colour.x),
         e.encode_lanes(simd, colour.y),
         e.encode_lanes(simd, colour.z),
     );
+    let empty = g.empty;
     std::array::from_fn(|l| {
-        let px = r[l] | g[l] << 8 | b[l] << 16 | 0xff00_0000;
+        let px = r[l] | g2[l] << 8 | b[l] << 16 | 0xff00_0000;
         (px & !empty[l]) | (background & empty[l])
     })
 }

@@ -880,6 +880,54 @@ mod tests {
         }
     }
 
+    /// Deferred shading interpolates groups in batches and shades only the
+    /// columns a band's triangles reach; forward shading shades each pixel
+    /// as it is drawn. Widths about the group and batch sizes, with the
+    /// sphere off centre so that the columns start and end mid-row, give
+    /// the same bits both ways in every raster mode, and the deferred
+    /// frame really shades pixels.
+    #[test]
+    fn deferred_batches_match_forward_shading_at_every_width() {
+        let scene = Scene::with_object(
+            Object::new(uv_sphere(24, 12).unwrap())
+                .with_model(DAffine3::from_translation(DVec3::new(0.9, 0.2, 0.0))),
+        );
+        let forward = crate::Skips {
+            deferred_shading: false,
+            ..crate::Skips::ALL
+        };
+        let batch = super::deferred::BATCH_PIXELS as u32;
+        for width in [
+            1,
+            7,
+            8,
+            9,
+            batch - 1,
+            batch,
+            batch + 1,
+            2 * batch + 3,
+            3 * batch - 8,
+        ] {
+            for mode in [Shading::Flat, Shading::Gouraud, Shading::Phong] {
+                let opts = |skips| RenderOptions {
+                    skips,
+                    ..RenderOptions::new(width, 37, mode)
+                };
+                let mut r = Renderer::new();
+                let deferred = r.render(&scene, &opts(crate::Skips::ALL)).unwrap();
+                let shaded = r.stats().pixels_shaded;
+                let plain = Renderer::new().render(&scene, &opts(forward)).unwrap();
+                assert!(
+                    deferred.as_rgba() == plain.as_rgba(),
+                    "width {width}, {mode}"
+                );
+                if width >= batch {
+                    assert!(shaded > 0, "width {width}, {mode}: nothing shaded");
+                }
+            }
+        }
+    }
+
     /// The hidden-object pass's keys are filled only when a frame left
     /// them dirty (forward shading does not clear them): one renderer
     /// alternating deferred and forward shading, and two sizes, gives the
