@@ -16,10 +16,12 @@
 //!
 //! So every line is checked here first, with its line number, and tobj is
 //! then given a normalized copy of just the geometry (`v`, `vn` and `f` with
-//! absolute indices, no `mtllib`) that it cannot misread.
+//! absolute indices, no `mtllib`) that it cannot misread. In that copy each
+//! vertex holds its own index in place of its coordinates: tobj decides the
+//! triangles and which (position, normal) pairs become vertices, and the
+//! values come from the checked geometry without a second parse.
 
 use std::borrow::Cow;
-use std::fmt::Write as _;
 use std::io::Read as _;
 use std::path::Path;
 
@@ -529,11 +531,6 @@ fn resolve(text: &str, kind: Kind, so_far: usize, total: usize) -> Result<u32, S
     u32::try_from(i).map_err(|_| format!("{name} index {k} is out of range"))
 }
 
-/// Converts tobj's float type (f32, or f64 with its `use_f64` feature).
-fn to_f32(x: impl Into<f64>) -> f32 {
-    x.into() as f32
-}
-
 /// tobj's output, merged over its models.
 struct Triangulated {
     positions: Vec<Vec3>,
@@ -542,38 +539,91 @@ struct Triangulated {
     triangles: Vec<[u32; 3]>,
 }
 
-/// Runs tobj on the validated geometry (consumed, so its memory is freed
-/// before tobj's is taken).
+/// Splits a vertex or normal index (at most [`MAX_VERTICES`]) into two
+/// small integers, which any float type holds exactly, for the copy of
+/// the file that tobj reads.
+const INDEX_SPLIT: u32 = 13;
+
+/// Appends `n` in decimal: the copy for tobj is mostly small integers, and
+/// `write!` spends more on its formatting machinery than on the digits.
+fn push_decimal(out: &mut Vec<u8>, mut n: u32) {
+    let mut digits = [0u8; 10];
+    let mut i = digits.len();
+    loop {
+        i -= 1;
+        digits[i] = b'0' + (n % 10) as u8;
+        n /= 10;
+        if n == 0 {
+            break;
+        }
+    }
+    out.extend_from_slice(&digits[i..]);
+}
+
+/// Appends `tag hi lo 0`: index `i` as the two halves of [`INDEX_SPLIT`].
+fn push_index_vertex(out: &mut Vec<u8>, tag: &[u8], i: u32) {
+    out.extend_from_slice(tag);
+    push_decimal(out, i >> INDEX_SPLIT);
+    out.push(b' ');
+    push_decimal(out, i & ((1 << INDEX_SPLIT) - 1));
+    out.extend_from_slice(b" 0\n");
+}
+
+/// The index that [`push_index_vertex`] wrote into a vertex's first two
+/// coordinates, or `None` if tobj gave back something else.
+fn index_of(hi: impl Into<f64>, lo: impl Into<f64>) -> Option<usize> {
+    let (hi, lo) = (hi.into(), lo.into());
+    // Integers below 2²⁴ are exact in f32.
+    let whole = |x: f64, below: u32| x >= 0.0 && x.fract() == 0.0 && x < below as f64;
+    (whole(hi, 1 << 24) && whole(lo, 1 << INDEX_SPLIT))
+        .then_some(((hi as usize) << INDEX_SPLIT) | lo as usize)
+}
+
+/// Runs tobj on the validated geometry for its triangulation and single
+/// indexing.
+///
+/// tobj is given each vertex's index in place of its coordinates (see
+/// [`push_index_vertex`]) and the vertices' values are taken from the
+/// geometry, already parsed and checked here: printing every coordinate
+/// for tobj to parse again was most of the loading time (a Stanford bunny
+/// took some 85 ms, and `write!` of floats was the largest part).
 fn triangulate_with_tobj(g: Geometry) -> Result<Triangulated, String> {
-    let expected_triangles = g.triangles;
+    let Geometry {
+        positions: values,
+        normals: normal_values,
+        corners,
+        face_sizes,
+        triangles: expected_triangles,
+    } = g;
 
     // Every corner gets a normal index, so tobj keeps normals aligned with
-    // positions: corners without one use a zero placeholder at index 1.
-    // Leaving out `vt`, `o`, `g` and `usemtl` makes tobj key vertices by
-    // (position, normal) alone and keep one model, so vertices are shared
-    // across groups and texture seams as the mesh expects.
-    let mut obj = String::with_capacity(
-        36 * (g.positions.len() + g.normals.len()) + 12 * g.corners.len() + 2 * g.face_sizes.len(),
+    // positions: corners without one use the placeholder at index 1, which
+    // reads as index 0, "no normal"; the file's `k`-th normal reads as
+    // `k + 1`. Leaving out `vt`, `o`, `g` and `usemtl` makes tobj key
+    // vertices by (position, normal) alone and keep one model, so vertices
+    // are shared across groups and texture seams as the mesh expects.
+    let mut obj: Vec<u8> = Vec::with_capacity(
+        16 * (values.len() + normal_values.len()) + 12 * corners.len() + 2 * face_sizes.len(),
     );
-    obj.push_str("vn 0 0 0\n");
-    // `LowerExp` for f32 prints the shortest digits that parse back to the
-    // same value, so the round trip is exact; unlike `Display` it never
-    // writes 45 digits for 1e-45.
-    for [x, y, z] in &g.positions {
-        let _ = writeln!(obj, "v {x:e} {y:e} {z:e}");
+    obj.extend_from_slice(b"vn 0 0 0\n");
+    for i in 0..values.len() as u32 {
+        push_index_vertex(&mut obj, b"v ", i);
     }
-    for [x, y, z] in &g.normals {
-        let _ = writeln!(obj, "vn {x:e} {y:e} {z:e}");
+    for i in 1..=normal_values.len() as u32 {
+        push_index_vertex(&mut obj, b"vn ", i);
     }
-    let mut corners = g.corners.iter();
-    for &size in &g.face_sizes {
-        obj.push('f');
-        for c in corners.by_ref().take(size as usize) {
-            let _ = write!(obj, " {}//{}", c.v + 1, c.vn + 1);
+    let mut rest = corners.iter();
+    for &size in &face_sizes {
+        obj.push(b'f');
+        for c in rest.by_ref().take(size as usize) {
+            obj.push(b' ');
+            push_decimal(&mut obj, c.v + 1);
+            obj.extend_from_slice(b"//");
+            push_decimal(&mut obj, c.vn + 1);
         }
-        obj.push('\n');
+        obj.push(b'\n');
     }
-    drop(g);
+    drop((corners, face_sizes));
 
     // With tobj's `merging` or `reordering` features (which another crate
     // could switch on) the options gain fields; their defaults are right.
@@ -587,12 +637,13 @@ fn triangulate_with_tobj(g: Geometry) -> Result<Triangulated, String> {
     };
     // No `mtllib` is passed on, so the material loader is never called;
     // materials are not the renderer's business.
-    let (models, _materials) = tobj::load_obj_buf(&mut obj.as_bytes(), &options, |_| {
+    let (models, _materials) = tobj::load_obj_buf(&mut obj.as_slice(), &options, |_| {
         Err(tobj::LoadError::OpenFileFailed)
     })
     .map_err(|e| format!("tobj rejected the validated geometry: {e}"))?;
     drop(obj);
 
+    let inconsistent = || "tobj returned inconsistent arrays".to_string();
     let vertices: usize = models.iter().map(|m| m.mesh.positions.len() / 3).sum();
     let mut positions = Vec::with_capacity(vertices);
     let mut normals = Vec::with_capacity(vertices);
@@ -604,19 +655,20 @@ fn triangulate_with_tobj(g: Geometry) -> Result<Triangulated, String> {
             || m.normals.len() != m.positions.len()
             || m.indices.len() % 3 != 0
         {
-            return Err("tobj returned inconsistent arrays".into());
+            return Err(inconsistent());
         }
         let base = positions.len();
-        positions.extend(
-            m.positions
-                .chunks_exact(3)
-                .map(|p| Vec3::new(to_f32(p[0]), to_f32(p[1]), to_f32(p[2]))),
-        );
-        normals.extend(
-            m.normals
-                .chunks_exact(3)
-                .map(|n| Vec3::new(to_f32(n[0]), to_f32(n[1]), to_f32(n[2]))),
-        );
+        for (p, n) in m.positions.chunks_exact(3).zip(m.normals.chunks_exact(3)) {
+            let v = index_of(p[0], p[1])
+                .and_then(|i| values.get(i))
+                .ok_or_else(inconsistent)?;
+            positions.push(Vec3::from_array(*v));
+            let normal = match index_of(n[0], n[1]).ok_or_else(inconsistent)? {
+                0 => Vec3::ZERO,
+                k => Vec3::from_array(*normal_values.get(k - 1).ok_or_else(inconsistent)?),
+            };
+            normals.push(normal);
+        }
         for t in m.indices.chunks_exact(3) {
             let mut tri = [0u32; 3];
             for (out, &i) in tri.iter_mut().zip(t) {
@@ -677,5 +729,67 @@ mod tests {
         assert_eq!(decode(b"\xFE\xFF\x00v\x00n").unwrap(), "vn");
         assert_eq!(decode(b"\xFF\xFEv\x00").unwrap(), "v");
         assert!(decode(b"\xFF\xFEv").is_err());
+    }
+
+    /// The copy for tobj names each vertex by its index; every index up to
+    /// the vertex limit comes back whole, and anything that is not such an
+    /// index is refused rather than misread.
+    #[test]
+    fn vertex_indices_round_trip_through_the_copy_for_tobj() {
+        let last = MAX_VERTICES as u32;
+        for i in [
+            0,
+            1,
+            9,
+            10,
+            8191,
+            8192,
+            8193,
+            1 << 24,
+            (1 << 24) + 1,
+            last - 1,
+            last,
+        ] {
+            let mut text = Vec::new();
+            push_index_vertex(&mut text, b"v ", i);
+            let line = std::str::from_utf8(&text).unwrap();
+            let n: Vec<f32> = line[2..]
+                .split_whitespace()
+                .map(|w| w.parse().unwrap())
+                .collect();
+            assert_eq!(n.len(), 3, "{line:?}");
+            assert_eq!(n[2], 0.0);
+            assert_eq!(index_of(n[0], n[1]), Some(i as usize), "{line:?}");
+        }
+        for (hi, lo) in [
+            (-1.0, 0.0),
+            (0.5, 0.0),
+            (0.0, 8192.0),
+            (16777216.0, 0.0),
+            (f32::NAN, 0.0),
+        ] {
+            assert_eq!(index_of(hi, lo), None, "{hi} {lo}");
+        }
+    }
+
+    /// Values are the checked geometry's own: not printed and parsed again,
+    /// so the smallest subnormal, the largest float and negative zero keep
+    /// their bits, and each vertex keeps its own normal.
+    #[test]
+    fn coordinates_keep_their_bits() {
+        let text = "v 1e-45 -0.0 3.4028235e38\nv 0.1 0.2 0.3\nv -7 8 9.000001\n\
+                    vn 0 0 1\nvn 0 1 0\nf 1//2 2//1 3\n";
+        let mesh = parse_obj(text.as_bytes(), Path::new("bits.obj")).unwrap();
+        let bits = |v: Vec3| v.to_array().map(f32::to_bits);
+        let want = [
+            [1e-45f32, -0.0, 3.4028235e38],
+            [0.1, 0.2, 0.3],
+            [-7.0, 8.0, 9.000001],
+        ];
+        let got: Vec<_> = mesh.positions().iter().map(|&p| bits(p)).collect();
+        assert_eq!(got, want.map(|p| p.map(f32::to_bits)).to_vec());
+        assert_eq!(mesh.normals()[0], Vec3::Y);
+        assert_eq!(mesh.normals()[1], Vec3::Z);
+        assert!(mesh.normals()[2].is_normalized());
     }
 }
