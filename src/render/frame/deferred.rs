@@ -189,7 +189,7 @@ fn with_mirror<M: Mode, R: Real>(
 /// RGBA8 pixels (as little-endian `u32`s), adding the covered ones to
 /// `shaded`: [`interpolate_group`], then [`finish_group`].
 #[inline(always)]
-pub(super) fn shade_group<M: Mode, const LOBE: u8, S: Simd>(
+fn shade_group<M: Mode, const LOBE: u8, S: Simd>(
     simd: S,
     ctx: &Ctx,
     keys: [DepthKey; LANES],
@@ -204,7 +204,7 @@ pub(super) fn shade_group<M: Mode, const LOBE: u8, S: Simd>(
 
 /// A group of eight pixels between its interpolation and its fragment.
 #[derive(Clone, Copy)]
-pub(super) struct Interpolated {
+struct Interpolated {
     var: [F8; MAX_VARYINGS],
     face: [F8; 3],
     tags: [u32; LANES],
