@@ -52,10 +52,9 @@ pub(super) fn shade_rows<M: Mode, const LOBE: u8, S: Simd>(
     let w = ctx.width;
     let mut shaded = 0;
     let full = w / LANES;
-    let (first, last) = (
-        (columns[0] as usize / LANES).min(full),
-        (columns[1] as usize / LANES + 1).min(full),
-    );
+    // The full groups `first..last` are shaded, the others background.
+    let first = (columns[0] as usize / LANES).min(full);
+    let last = (columns[1] as usize / LANES + 1).clamp(first, full);
     let mut batch = [Interpolated::EMPTY; BATCH];
     for (r, (out_row, key_row)) in rows
         .chunks_exact_mut(4 * w)
@@ -66,10 +65,10 @@ pub(super) fn shade_rows<M: Mode, const LOBE: u8, S: Simd>(
         let (out_full, out_rest) = out_row.split_at_mut(4 * LANES * full);
         let (key_full, key_rest) = key_row.split_at_mut(LANES * full);
         let (out_before, out_mid) = out_full.split_at_mut(4 * LANES * first);
-        let (out_mid, out_after) = out_mid.split_at_mut(4 * LANES * (last.max(first) - first));
+        let (out_mid, out_after) = out_mid.split_at_mut(4 * LANES * (last - first));
         fill(out_before, ctx.background);
         fill(out_after, ctx.background);
-        let key_mid = &mut key_full[LANES * first..LANES * last.max(first)];
+        let key_mid = &mut key_full[LANES * first..LANES * last];
         let mut x = (LANES * first) as i32;
         for (outs, groups) in out_mid
             .chunks_mut(4 * LANES * BATCH)
@@ -99,10 +98,7 @@ pub(super) fn shade_rows<M: Mode, const LOBE: u8, S: Simd>(
                 );
             }
             for (slot, out) in batch[..n].iter().zip(outs.chunks_exact_mut(4 * LANES)) {
-                let px = finish_group::<M, LOBE, S>(simd, ctx, slot);
-                for (o, p) in out.chunks_exact_mut(4).zip(px) {
-                    o.copy_from_slice(&p.to_le_bytes());
-                }
+                put(out, finish_group::<M, LOBE, S>(simd, ctx, slot));
             }
             x += (n * LANES) as i32;
         }
@@ -111,12 +107,19 @@ pub(super) fn shade_rows<M: Mode, const LOBE: u8, S: Simd>(
             k[..key_rest.len()].copy_from_slice(key_rest);
             key_rest.fill(DepthKey::CLEAR);
             let px = shade_group::<M, LOBE, S>(simd, ctx, k, (LANES * full) as i32, y, &mut shaded);
-            for (o, p) in out_rest.chunks_exact_mut(4).zip(px) {
-                o.copy_from_slice(&p.to_le_bytes());
-            }
+            put(out_rest, px);
         }
     }
     shaded
+}
+
+/// Writes a group's pixels (little-endian `u32`s) as RGBA8 bytes, as many
+/// as `out` holds.
+#[inline(always)]
+fn put(out: &mut [u8], px: [u32; LANES]) {
+    for (o, p) in out.chunks_exact_mut(4).zip(px) {
+        o.copy_from_slice(&p.to_le_bytes());
+    }
 }
 
 /// Perspective-correct varyings of one pixel of triangle `id`, from its
