@@ -585,8 +585,8 @@ fn index_of(hi: impl Into<f64>, lo: impl Into<f64>) -> Option<usize> {
 /// tobj is given each vertex's index in place of its coordinates (see
 /// [`push_index_vertex`]) and the vertices' values are taken from the
 /// geometry, already parsed and checked here: printing every coordinate
-/// for tobj to parse again was most of the loading time (a Stanford bunny
-/// took some 85 ms, and `write!` of floats was the largest part).
+/// for tobj to parse again took a fifth of the instructions of loading a
+/// Stanford bunny.
 fn triangulate_with_tobj(g: Geometry) -> Result<Triangulated, String> {
     let Geometry {
         positions: values,
@@ -598,8 +598,8 @@ fn triangulate_with_tobj(g: Geometry) -> Result<Triangulated, String> {
 
     // Every corner gets a normal index, so tobj keeps normals aligned with
     // positions: corners without one use the placeholder at index 1, which
-    // reads as index 0, "no normal"; the file's `k`-th normal reads as
-    // `k + 1`. Leaving out `vt`, `o`, `g` and `usemtl` makes tobj key
+    // reads as index 0, "no normal"; the file's normal `k` (counted from
+    // 0) reads as `k + 1`. Leaving out `vt`, `o`, `g` and `usemtl` makes tobj key
     // vertices by (position, normal) alone and keep one model, so vertices
     // are shared across groups and texture seams as the mesh expects.
     let mut obj: Vec<u8> = Vec::with_capacity(
