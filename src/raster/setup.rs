@@ -71,32 +71,31 @@ fn div_ceil(n: i64, d: i64) -> i64 {
 
 /// The smallest integer `x` with `d·x ≥ n`, for `d > 0`: `ceil(n / d)`,
 /// with `n` and `d` integers held in `f64` (below 2⁵¹, so products and
-/// comparisons are exact). The truncated float quotient is within one of
-/// the answer (|n| < 2⁵², so it is off by at most an ulp); two exact checks
-/// fix it. Cheaper than integer division, which sits in the per-row loop.
+/// comparisons are exact). Cheaper than integer division, which sits in
+/// the per-row loop. Rounding is monotonic and integers below 2⁵³ are
+/// floats, so the rounded quotient lies between `floor(n / d)` and
+/// `ceil(n / d)` and so does its truncation: one exact check fixes it,
+/// without a loop (a branch the rows could not predict).
 #[inline(always)]
 fn first_at_least(n: f64, d: f64) -> f64 {
-    let mut x = (n / d).trunc();
-    while d * x < n {
-        x += 1.0;
+    let x = (n / d).trunc();
+    if d * x < n {
+        x + 1.0
+    } else {
+        x
     }
-    while d * (x - 1.0) >= n {
-        x -= 1.0;
-    }
-    x
 }
 
-/// The largest integer `x` with `d·x ≤ n`, for `d > 0`: `floor(n / d)`.
+/// The largest integer `x` with `d·x ≤ n`, for `d > 0`: `floor(n / d)`,
+/// likewise.
 #[inline(always)]
 fn last_at_most(n: f64, d: f64) -> f64 {
-    let mut x = (n / d).trunc();
-    while d * x > n {
-        x -= 1.0;
+    let x = (n / d).trunc();
+    if d * x > n {
+        x - 1.0
+    } else {
+        x
     }
-    while d * (x + 1.0) <= n {
-        x += 1.0;
-    }
-    x
 }
 
 /// A triangle's edge functions at pixel centres as planes in pixel

@@ -1,6 +1,6 @@
-//! Visibility: depth keys of triangles in a band (eight- or four-lane edge
-//! tests for narrow triangles, exact spans for wide ones) and the coarse
-//! depth bounds that occlusion culling compares against.
+//! Visibility: depth keys of triangles in a band (four-lane edge tests
+//! for triangles of at most four columns, exact spans for the others) and
+//! the coarse depth bounds that occlusion culling compares against.
 
 use super::setup::Tri;
 use super::{Ctx, OCCLUSION_BLOCK};
@@ -157,34 +157,17 @@ pub(super) fn raster_depth<const CLAMP: bool>(
     w: usize,
     keys: &mut [DepthKey],
 ) {
-    if tri.bbox[2] - tri.bbox[0] < SMALL {
-        // Most small triangles are at most four pixels wide.
-        if tri.bbox[2] - tri.bbox[0] < 4 {
-            raster_small::<4, CLAMP>(tri, t, y0, y1, w, keys);
-        } else {
-            raster_small::<LANES, CLAMP>(tri, t, y0, y1, w, keys);
-        }
-        return;
+    // A box of at most four columns is one group of edge tests per row,
+    // cheaper than a span's three divisions. Wider boxes take spans: at 5
+    // to 15 columns, rows of two groups of eight edge tests were 8 % and
+    // 14 % slower on the 65k-triangle sphere at 1080p, Phong and Gouraud
+    // (AVX2), and at 16 or more, spans with a masked last group are as
+    // fast as full groups with pixels one at a time after.
+    if tri.bbox[2] - tri.bbox[0] < 4 {
+        raster_small::<CLAMP>(tri, t, y0, y1, w, keys);
+    } else {
+        raster_spans::<CLAMP>(tri, t, y0, y1, w, keys);
     }
-    tri.planes.for_each_span(tri.bbox, y0, y1, |y, xa, xb| {
-        let row = (y - y0) as usize * w;
-        let zr = tri.z0 + tri.zy * (y as f32 + 0.5 - tri.y0);
-        let span = &mut keys[row + xa as usize..=row + xb as usize];
-        let mut groups = span.chunks_exact_mut(LANES);
-        let mut x = xa;
-        for g in &mut groups {
-            let z = LANE_F32.map(|l| zr + tri.zx * ((x as f32 + l) + 0.5 - tri.x0));
-            for (slot, z) in g.iter_mut().zip(z) {
-                *slot = (*slot).nearer(key::<CLAMP>(z, tri, t));
-            }
-            x += LANES as i32;
-        }
-        for slot in groups.into_remainder() {
-            let z = zr + tri.zx * (x as f32 + 0.5 - tri.x0);
-            *slot = (*slot).nearer(key::<CLAMP>(z, tri, t));
-            x += 1;
-        }
-    });
 }
 
 builds! {
@@ -223,19 +206,13 @@ pub(super) fn depth_band_body(
     }
 }
 
-/// Triangles narrower than this many pixels are rasterized by testing the
-/// edge functions on groups of eight pixels (no per-row division); wider
-/// ones by exact spans (no per-pixel edge test). Measured: an `i32` lane
-/// version of the same test was no faster.
-pub(super) const SMALL: i32 = 16;
-
-/// Depth keys of a narrow triangle in rows `y0..=y1` of a band (`keys`
-/// holds the band's rows of `w` keys, padded by eight): per row, the three
-/// edge functions on eight pixels at once, exact in `f64` (integers below
-/// 2⁵⁰) and less the fill rule's bias, so exactly the pixels of
-/// [`Setup::span`](crate::raster::setup::Setup::span) pass.
+/// Depth keys of a triangle of at most four columns in rows `y0..=y1` of a
+/// band (`keys` holds the band's rows of `w` keys, padded by eight): per
+/// row, the three edge functions on four pixels at once, exact in `f64`
+/// (integers below 2⁵⁰) and less the fill rule's bias, so exactly the
+/// pixels of [`Setup::span`](crate::raster::setup::Setup::span) pass.
 #[inline(always)]
-pub(super) fn raster_small<const N: usize, const CLAMP: bool>(
+pub(super) fn raster_small<const CLAMP: bool>(
     tri: &Tri,
     t: u32,
     y0: i32,
@@ -243,6 +220,7 @@ pub(super) fn raster_small<const N: usize, const CLAMP: bool>(
     w: usize,
     keys: &mut [DepthKey],
 ) {
+    const N: usize = 4;
     let [bx0, by0, bx1, by1] = tri.bbox;
     let ex = tri.planes.ex;
     for y in y0.max(by0)..=y1.min(by1) {
@@ -268,6 +246,43 @@ pub(super) fn raster_small<const N: usize, const CLAMP: bool>(
                 *slot = if inside { k } else { *slot };
             }
             x += N as i32;
+        }
+    }
+}
+
+/// Depth keys of a triangle in rows `y0..=y1` of a band (`keys` padded by
+/// eight) by its exact spans, each in groups of eight pixels from its
+/// first, the lanes past its last masked off: no per-pixel edge test,
+/// and only the groups a span reaches.
+#[inline(always)]
+pub(super) fn raster_spans<const CLAMP: bool>(
+    tri: &Tri,
+    t: u32,
+    y0: i32,
+    y1: i32,
+    w: usize,
+    keys: &mut [DepthKey],
+) {
+    let [_, by0, _, by1] = tri.bbox;
+    // A loop of its own rather than `for_each_span`'s closure, which the
+    // compiler kept out of line.
+    for y in y0.max(by0)..=y1.min(by1) {
+        let Some((xa, xb)) = tri.planes.span(tri.bbox, y) else {
+            continue;
+        };
+        let row = (y - y0) as usize * w;
+        let zr = tri.z0 + tri.zy * (y as f32 + 0.5 - tri.y0);
+        let mut x = xa;
+        while x <= xb {
+            let last = xb - x;
+            let z = LANE_F32.map(|l| zr + tri.zx * ((x as f32 + l) + 0.5 - tri.x0));
+            let at = row + x as usize;
+            let slots = &mut keys[at..at + LANES];
+            for (l, (slot, z)) in slots.iter_mut().zip(z).enumerate() {
+                let k = (*slot).nearer(key::<CLAMP>(z, tri, t));
+                *slot = if l as i32 <= last { k } else { *slot };
+            }
+            x += LANES as i32;
         }
     }
 }
@@ -321,6 +336,98 @@ mod tests {
         // everywhere.
         assert_eq!(DepthKey::vertex_depth(0.25, 4.0), 1.0);
         assert_eq!(DepthKey::depth_at(0.25, 0.25), 1.0);
+    }
+
+    /// Every path of [`raster_keys`] (four-lane edge tests, spans with a
+    /// masked last group, steep triangles' clamped depths) writes keys at
+    /// exactly the pixels whose centres pass the integer edge tests with
+    /// the fill rule, and nowhere else (not even in the row padding), on
+    /// random triangles from slivers to a few hundred pixels wide, some far
+    /// out in the guard band, in a band that starts inside them.
+    #[test]
+    fn keys_land_exactly_on_the_pixels_the_edge_functions_cover() {
+        use crate::raster::setup::Setup;
+        let (w, h) = (300u32, 200u32);
+        let mut rng = crate::test_rng::XorShift::new(0x2545_f491_4f6c_dd1d);
+        let mut rnd = move || rng.unit_f64();
+        let mut chunk = Chunk::default();
+        let (mut widths, mut pixels) = ([0usize; 3], 0usize);
+        for case in 0..4000 {
+            // Sizes from a fraction of a pixel to the whole viewport.
+            let size = [0.004, 0.02, 0.08, 0.5, 2.0][case % 5] * rnd();
+            let (cx, cy) = (2.2 * rnd() - 1.1, 2.2 * rnd() - 1.1);
+            let verts: Vec<Vert> = (0..3)
+                .map(|_| {
+                    let cw = 0.5 + 3.0 * rnd() as f32;
+                    let (mut x, mut y) = (cx + size * (rnd() - 0.5), cy + size * (rnd() - 0.5));
+                    if case % 3 == 0 {
+                        // On a pixel centre: edges through centres, where
+                        // the fill rule decides.
+                        let c = |v: f64, n: u32| {
+                            2.0 * (((v + 1.0) * 0.5 * n as f64).floor() + 0.5) / n as f64 - 1.0
+                        };
+                        (x, y) = (c(x, w), -c(-y, h));
+                    }
+                    Vert {
+                        clip: glam::Vec4::new(x as f32 * cw, y as f32 * cw, 0.3 * cw, cw),
+                        var: [0.0; 6],
+                    }
+                })
+                .collect();
+            let screen = [0, 1, 2].map(|i| screen_of(verts[i].clip, true, w as f32, h as f32, 0.1));
+            if screen.iter().any(|s| s.needs_clip) {
+                continue;
+            }
+            let at = Placement {
+                base: 0,
+                object: 0,
+                mirrored: false,
+                cull: Cull::None,
+                size: (w, h),
+            };
+            chunk.reset(h.div_ceil(BAND_ROWS as u32) as usize);
+            chunk.push(&at, screen, [0, 1, 2], 0, &verts);
+            let Some(tri) = chunk.tris.first() else {
+                continue;
+            };
+            let Some((setup, _)) = Setup::new(screen.map(|s| s.fixed), w, h) else {
+                unreachable!("set up above");
+            };
+            let bw = tri.bbox[2] - tri.bbox[0] + 1;
+            widths[if bw <= 4 {
+                0
+            } else if bw < 16 {
+                1
+            } else {
+                2
+            }] += 1;
+            // A band from inside the box (or above it) to the bottom.
+            let y0 = tri.bbox[1] + (rnd() * 3.0) as i32 - 1;
+            let y0 = y0.max(0);
+            let rows = (h as i32 - y0) as usize;
+            let mut keys = vec![DepthKey::CLEAR; rows * w as usize + LANES];
+            raster_keys(tri, 7, y0, h as i32 - 1, w as usize, &mut keys);
+            for (n, k) in keys.iter().enumerate() {
+                let (x, y) = ((n % w as usize) as i32, (n / w as usize) as i32 + y0);
+                let covered = n < rows * w as usize && {
+                    let e = setup.edge_values(x, y);
+                    (0..3).all(|i| e[i] >= setup.edges[i].bias)
+                };
+                assert_eq!(
+                    *k != DepthKey::CLEAR,
+                    covered,
+                    "case {case}, pixel ({x}, {y})"
+                );
+                if covered {
+                    assert_eq!(k.id(), 7);
+                    pixels += 1;
+                }
+            }
+        }
+        assert!(
+            widths.iter().all(|&n| n > 300) && pixels > 100_000,
+            "{widths:?} {pixels}"
+        );
     }
 
     /// The bound that the occlusion tests rely on: on random triangles
