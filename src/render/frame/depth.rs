@@ -298,9 +298,8 @@ mod tests {
     use super::*;
     use crate::raster::clip::Vert;
     use crate::raster::SUBPIXEL_ONE;
-    use crate::render::frame::setup::{screen_of, Chunk, Placement};
+    use crate::render::frame::setup::{screen_of, Chunk};
     use crate::render::occlusion::Z_SLACK;
-    use crate::render::Cull;
 
     #[test]
     fn nearer_depth_wins_then_lower_id_and_anything_beats_clear() {
@@ -338,12 +337,12 @@ mod tests {
         assert_eq!(DepthKey::depth_at(0.25, 0.25), 1.0);
     }
 
-    /// Every path of [`raster_keys`] (four-lane edge tests, spans with a
-    /// masked last group, steep triangles' clamped depths) writes keys at
-    /// exactly the pixels whose centres pass the integer edge tests with
-    /// the fill rule, and nowhere else (not even in the row padding), on
-    /// random triangles from slivers to a few hundred pixels wide, some far
-    /// out in the guard band, in a band that starts inside them.
+    /// Both paths of [`raster_keys`] (four-lane edge tests, spans with a
+    /// masked last group) write keys at exactly the pixels whose centres
+    /// pass the integer edge tests with the fill rule, and nowhere else
+    /// (not even in the row padding), on random triangles from slivers to
+    /// a few hundred pixels wide, some reaching past the viewport, in a
+    /// band that starts inside them.
     #[test]
     fn keys_land_exactly_on_the_pixels_the_edge_functions_cover() {
         use crate::raster::setup::Setup;
@@ -378,21 +377,13 @@ mod tests {
             if screen.iter().any(|s| s.needs_clip) {
                 continue;
             }
-            let at = Placement {
-                base: 0,
-                object: 0,
-                mirrored: false,
-                cull: Cull::None,
-                size: (w, h),
-            };
-            chunk.reset(h.div_ceil(BAND_ROWS as u32) as usize);
-            chunk.push(&at, screen, [0, 1, 2], 0, &verts);
-            let Some(tri) = chunk.tris.first() else {
+            let Some(tri) = chunk.alone(screen, &verts, (w, h)) else {
                 continue;
             };
             let Some((setup, _)) = Setup::new(screen.map(|s| s.fixed), w, h) else {
                 unreachable!("set up above");
             };
+            // Boxes of the four-lane path, and narrow and wide ones of spans.
             let bw = tri.bbox[2] - tri.bbox[0] + 1;
             widths[if bw <= 4 {
                 0
@@ -463,16 +454,7 @@ mod tests {
             if screen.iter().any(|s| s.needs_clip) {
                 continue;
             }
-            let at = Placement {
-                base: 0,
-                object: 0,
-                mirrored: false,
-                cull: Cull::None,
-                size: (w, h),
-            };
-            chunk.reset(h.div_ceil(BAND_ROWS as u32) as usize);
-            chunk.push(&at, screen, [0, 1, 2], 0, &verts);
-            let Some(tri) = chunk.tris.first() else {
+            let Some(tri) = chunk.alone(screen, &verts, (w, h)) else {
                 continue;
             };
             let s = tri.v.map(|i| screen[i as usize]);

@@ -103,6 +103,28 @@ impl Chunk {
         self.columns.resize(bands, [i32::MAX, i32::MIN]);
     }
 
+    /// For tests: reset for a `w`×`h` viewport, then the triangle of the
+    /// three vertices `verts` (window data `screen`) set up alone, without
+    /// culling; the triangle, unless set-up rejected it.
+    #[cfg(test)]
+    pub(super) fn alone(
+        &mut self,
+        screen: [Screen; 3],
+        verts: &[Vert],
+        size: (u32, u32),
+    ) -> Option<&Tri> {
+        let at = Placement {
+            base: 0,
+            object: 0,
+            mirrored: false,
+            cull: Cull::None,
+            size,
+        };
+        self.reset(size.1.div_ceil(BAND_ROWS as u32) as usize);
+        self.push(&at, screen, [0, 1, 2], 0, verts);
+        self.tris.first()
+    }
+
     /// Sets up one (sub)triangle of the vertices `v` of `verts` and bins it.
     #[inline(always)]
     pub(super) fn push(
@@ -677,16 +699,7 @@ mod tests {
                 })
                 .collect();
             let screen = [0, 1, 2].map(|i| screen_of(verts[i].clip, true, w as f32, h as f32, 0.3));
-            let at = Placement {
-                base: 0,
-                object: 0,
-                mirrored: false,
-                cull: Cull::None,
-                size: (w, h),
-            };
-            chunk.reset(h.div_ceil(BAND_ROWS as u32) as usize);
-            chunk.push(&at, screen, [0, 1, 2], 0, &verts);
-            let Some(tri) = chunk.tris.first() else {
+            let Some(tri) = chunk.alone(screen, &verts, (w, h)) else {
                 continue;
             };
             tested += 1;
