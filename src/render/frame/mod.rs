@@ -731,7 +731,8 @@ fn band_body<M: Mode, const LOBE: u8>(
                 let row = (y - y0) as usize * w;
                 let zr = tri.z0 + tri.zy * (y as f32 + 0.5 - tri.y0);
                 for x in xa..=xb {
-                    // The depth of `raster_depth`, one pixel at a time.
+                    // The depth of `raster_spans` and `raster_small`, one
+                    // pixel at a time.
                     let z = zr + tri.zx * (x as f32 + 0.5 - tri.x0);
                     let i = row + x as usize;
                     let k = if tri.steep {
