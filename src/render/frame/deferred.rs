@@ -258,12 +258,11 @@ fn interpolate_group<M: Mode, const LOBE: u8, S: Simd>(
         return;
     }
     *shaded += todo.count_ones() as usize;
-    let var = &mut g.var;
-    let face = &mut g.face;
-    *var = [F8::splat(0.0); MAX_VARYINGS];
-    if ctx.faces {
-        *face = [F8::splat(0.0); 3];
-    }
+    // Gathered in locals and stored once: blended into `g` in place, each
+    // slot's load, blend and store became a masked store, which on AMD
+    // cores is many times slower than a plain one.
+    let mut var = [F8::splat(0.0); MAX_VARYINGS];
+    let mut face = [F8::splat(0.0); 3];
     let (xf, sy) = (x0 as f32, y as f32 + 0.5);
     // Without a specular lobe under directional lights the position is
     // not read: it stays 0.
@@ -299,6 +298,10 @@ fn interpolate_group<M: Mode, const LOBE: u8, S: Simd>(
         } else if g.object != tri.object {
             g.one_object = false;
         }
+    }
+    g.var = var;
+    if ctx.faces {
+        g.face = face;
     }
 }
 
