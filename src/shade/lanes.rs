@@ -202,6 +202,21 @@ pub(crate) fn movemask<S: Simd>(simd: S, m: [u32; LANES]) -> u32 {
         .fold(0, |acc, (l, &x)| acc | ((x >> 31) << l))
 }
 
+/// The low 32 bits of each of eight `u64`s; with AVX2 (`simd` proves it),
+/// three shuffles into one register. The compiler's own rendering built
+/// the result from two 16-byte halves stored apart and read back as one
+/// 32-byte value, a load that store forwarding cannot serve (a stall of
+/// some ten cycles per group on Zen 3).
+#[inline(always)]
+pub(crate) fn low_halves<S: Simd>(simd: S, v: [u64; LANES]) -> [u32; LANES] {
+    #[cfg(target_arch = "x86_64")]
+    if let Some(avx2) = simd.avx2() {
+        return x86::low_halves(avx2, v);
+    }
+    let _ = simd;
+    v.map(|x| x as u32)
+}
+
 /// Eight lanes of a mask, all ones or all zeros per lane.
 #[derive(Clone, Copy)]
 #[repr(C, align(32))]
@@ -299,6 +314,30 @@ mod x86 {
         }
         // SAFETY: the token proves AVX2.
         unsafe { select(m, a, b) }
+    }
+
+    #[inline(always)]
+    pub(super) fn low_halves(_: Avx2, v: [u64; LANES]) -> [u32; LANES] {
+        #[inline]
+        #[target_feature(enable = "avx2")]
+        unsafe fn low_halves(v: [u64; LANES]) -> [u32; LANES] {
+            let mut out = [0u32; LANES];
+            // SAFETY: unaligned loads of eight u64s that exist (two halves
+            // of four) and an unaligned store of eight u32s into `out`.
+            unsafe {
+                let lo = _mm256_loadu_si256(v.as_ptr().cast());
+                let hi = _mm256_loadu_si256(v.as_ptr().add(4).cast());
+                // Each half's even words (the low halves) to its low 128 bits.
+                let even = _mm256_setr_epi32(0, 2, 4, 6, 1, 3, 5, 7);
+                let lo = _mm256_permutevar8x32_epi32(lo, even);
+                let hi = _mm256_permutevar8x32_epi32(hi, even);
+                let r = _mm256_permute2x128_si256::<0x20>(lo, hi);
+                _mm256_storeu_si256(out.as_mut_ptr().cast(), r);
+            }
+            out
+        }
+        // SAFETY: the token proves AVX2.
+        unsafe { low_halves(v) }
     }
 
     #[inline(always)]
@@ -562,6 +601,26 @@ mod tests {
         assert_eq!(pow01(0.0, 3.0), 0.0);
         assert_eq!(pow01(1.0, 64.0), 1.0);
         eprintln!("worst relative error {worst:e}");
+    }
+
+    #[test]
+    fn low_halves_are_each_lanes_low_word_in_order() {
+        use crate::simd::Build;
+        // Distinct words in both halves of every lane, so that a swapped
+        // half, a lane out of order or the two registers crossed all show.
+        let mut x = 0x9e37_79b9_7f4a_7c15u64;
+        for _ in 0..1000 {
+            let v: [u64; LANES] = std::array::from_fn(|_| {
+                x = x
+                    .wrapping_mul(6364136223846793005)
+                    .wrapping_add(1442695040888963407);
+                x
+            });
+            let want: [u32; LANES] = std::array::from_fn(|l| (v[l] & 0xffff_ffff) as u32);
+            assert_eq!(low_halves(Portable, v), want);
+            // The widest build the CPU has (AVX2's shuffles where it has it).
+            assert_eq!(low_halves(Build::detect(), v), want, "{v:x?}");
+        }
     }
 
     #[test]

@@ -247,7 +247,7 @@ fn interpolate_group<M: Mode, const LOBE: u8, S: Simd>(
     shaded: &mut usize,
     g: &mut Interpolated,
 ) {
-    let tags = keys.map(DepthKey::tag);
+    let tags = DepthKey::tags(simd, keys);
     let empty = tags.map(|t| if t == 0 { u32::MAX } else { 0 });
     g.tags = tags;
     g.empty = empty;

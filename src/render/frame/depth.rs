@@ -6,8 +6,8 @@ use super::setup::Tri;
 use super::{Ctx, OCCLUSION_BLOCK};
 use crate::render::bands::BAND_ROWS;
 use crate::render::occlusion::CELL;
-use crate::shade::lanes::LANES;
-use crate::simd::builds;
+use crate::shade::lanes::{low_halves, LANES};
+use crate::simd::{builds, Simd};
 
 /// A fragment's depth and triangle id in one integer: the larger key is
 /// the visible fragment, the nearer one or, at equal depth, the one of the
@@ -74,10 +74,16 @@ impl DepthKey {
 
     /// The triangle, as a tag: 0 for the clear key (a drawn fragment's
     /// id is below `u32::MAX`), and equal tags are equal ids, so groups of
-    /// keys can be sorted by triangle without [`id`](Self::id) per lane.
-    #[inline(always)]
+    /// keys can be sorted by triangle without an id per lane.
+    #[cfg(test)]
     pub(super) fn tag(self) -> u32 {
         self.0 as u32
+    }
+
+    /// The tags of eight keys (each key's low half; see `tag`).
+    #[inline(always)]
+    pub(super) fn tags<S: Simd>(simd: S, keys: [DepthKey; LANES]) -> [u32; LANES] {
+        low_halves(simd, keys.map(|k| k.0))
     }
 
     /// The triangle id of a tag other than 0.
