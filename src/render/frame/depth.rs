@@ -255,10 +255,11 @@ pub(super) fn raster_small<const CLAMP: bool>(
                 std::array::from_fn(|l| zr + tri.zx * ((x as f32 + LANE_F32[l]) + 0.5 - tri.x0));
             let at = row + x as usize;
             let slots = &mut keys[at..at + N];
+            let old = read_keys::<N>(slots);
             let near: [DepthKey; N] = std::array::from_fn(|l| {
-                slots[l].nearer(key::<CLAMP>(z[l], tri, t).masked(inside[l]))
+                old[l].nearer(key::<CLAMP>(z[l], tri, t).masked(inside[l]))
             });
-            store_plain(slots, near);
+            slots.copy_from_slice(&near);
             x += N as i32;
         }
     }
@@ -294,47 +295,50 @@ pub(super) fn raster_spans<const CLAMP: bool>(
             let slots = &mut keys[at..at + LANES];
             // Lanes past the span's last pixel take the clear key, which
             // every key beats: their slots keep their bits.
+            let old = read_keys::<LANES>(slots);
             let near: [DepthKey; LANES] = std::array::from_fn(|l| {
-                slots[l].nearer(key::<CLAMP>(z[l], tri, t).masked(l as i32 <= last))
+                old[l].nearer(key::<CLAMP>(z[l], tri, t).masked(l as i32 <= last))
             });
-            store_plain(slots, near);
+            slots.copy_from_slice(&near);
             x += LANES as i32;
         }
     }
 }
 
-/// Writes `keys` over the first `N` (a multiple of four) of `slots` with
-/// plain stores. Left to itself, the compiler turns "the nearer of the old
-/// and the new key" into a masked store, and on AMD's Zen 3 the next
-/// triangle's loads of the same keys cannot take their values from a
-/// masked store in flight: they wait for it to reach the cache (the band
-/// loops ran 6–13 % faster with plain stores, 17–29 % fewer instructions).
-/// A volatile store is kept as written.
+/// The first `N` (a multiple of four) of `slots`, read by volatile
+/// 32-byte loads. Left to itself, the compiler turns "store the nearer of
+/// the old and the new key" into a masked store of the new one, and on
+/// AMD's Zen 3 the next triangle's loads of the same keys cannot take
+/// their values from a masked store in flight: they wait for it to reach
+/// the cache. Its fold needs a plain load of the old keys; with these
+/// loads, the store stays a plain one (the band loops ran 6–13 % faster,
+/// with 17–29 % fewer instructions).
 #[inline(always)]
-fn store_plain<const N: usize>(slots: &mut [DepthKey], keys: [DepthKey; N]) {
+fn read_keys<const N: usize>(slots: &[DepthKey]) -> [DepthKey; N] {
     const { assert!(N % 4 == 0) };
-    let slots = &mut slots[..N];
+    let slots = &slots[..N];
     #[cfg(target_arch = "x86_64")]
     {
         use std::arch::x86_64::__m256i;
         /// Four keys as one 32-byte value at any address.
+        #[derive(Clone, Copy)]
         #[repr(C, packed)]
         struct Unaligned(__m256i);
-        for (dst, src) in slots.chunks_exact_mut(4).zip(keys.chunks_exact(4)) {
-            let Ok(src) = <[DepthKey; 4]>::try_from(src) else {
-                unreachable!("chunks of 4")
+        let mut out = [DepthKey::CLEAR; N];
+        for (o, src) in out.chunks_exact_mut(4).zip(slots.chunks_exact(4)) {
+            // SAFETY: `src` is four keys (32 bytes) of a live slice, and
+            // `Unaligned` is 32 bytes with alignment 1; any 32 bytes are
+            // four valid keys (plain `u64`s).
+            let four = unsafe {
+                let v = std::ptr::read_volatile(src.as_ptr().cast::<Unaligned>());
+                std::mem::transmute::<Unaligned, [DepthKey; 4]>(v)
             };
-            // SAFETY: `dst` is four keys (32 bytes) of a live, exclusively
-            // borrowed slice, and `Unaligned` is 32 bytes with alignment 1;
-            // any 32 bytes are a valid `__m256i`, and keys are plain `u64`s.
-            unsafe {
-                let v = std::mem::transmute::<[DepthKey; 4], __m256i>(src);
-                std::ptr::write_volatile(dst.as_mut_ptr().cast::<Unaligned>(), Unaligned(v));
-            }
+            o.copy_from_slice(&four);
         }
+        out
     }
     #[cfg(not(target_arch = "x86_64"))]
-    slots.copy_from_slice(&keys);
+    std::array::from_fn(|l| slots[l])
 }
 
 /// Lane offsets as `f32` (exact), for depth across a group.
@@ -352,19 +356,18 @@ mod tests {
     use crate::render::occlusion::Z_SLACK;
 
     #[test]
-    fn plain_stores_write_their_keys_and_no_other() {
-        let mut slots: Vec<DepthKey> = (0..13).map(|i| DepthKey::new(i as f32, 99)).collect();
-        let before = slots.clone();
-        let keys: [DepthKey; 8] = std::array::from_fn(|l| DepthKey::new(0.5, l as u32));
-        // At an odd offset, so that the 32-byte stores are not aligned.
-        store_plain(&mut slots[3..], keys);
-        assert_eq!(slots[..3], before[..3]);
-        assert_eq!(slots[3..11], keys);
-        assert_eq!(slots[11..], before[11..]);
+    fn volatile_reads_return_the_keys_in_order() {
+        let slots: Vec<DepthKey> = (0..13).map(|i| DepthKey::new(i as f32, 99)).collect();
+        // At an odd offset, so that the 32-byte loads are not aligned.
+        assert_eq!(read_keys::<8>(&slots[3..]), slots[3..11]);
+        assert_eq!(read_keys::<4>(&slots[9..]), slots[9..13]);
         // Masked-off lanes keep the old key under `nearer`.
         let k = DepthKey::new(1.0, 5);
         assert_eq!(k.nearer(DepthKey::new(2.0, 1).masked(false)), k);
-        assert_eq!(k.nearer(DepthKey::new(2.0, 1).masked(true)), DepthKey::new(2.0, 1));
+        assert_eq!(
+            k.nearer(DepthKey::new(2.0, 1).masked(true)),
+            DepthKey::new(2.0, 1)
+        );
     }
 
     #[test]
