@@ -258,9 +258,11 @@ fn interpolate_group<M: Mode, const LOBE: u8, S: Simd>(
         return;
     }
     *shaded += todo.count_ones() as usize;
-    // Gathered in locals and stored once: blended into `g` in place, each
-    // slot's load, blend and store became a masked store, which on AMD
-    // cores is many times slower than a plain one.
+    // Gathered in locals and stored once. Blended into `g` in place, each
+    // slot's load, blend and store became a masked store, and on Zen 3
+    // the next triangle's read of the slot waits for a masked store to
+    // reach the cache (store forwarding cannot serve it): a fifth of
+    // Phong's frame time.
     let mut var = [F8::splat(0.0); MAX_VARYINGS];
     let mut face = [F8::splat(0.0); 3];
     let (xf, sy) = (x0 as f32, y as f32 + 0.5);
