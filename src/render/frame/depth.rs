@@ -311,8 +311,8 @@ pub(super) fn raster_spans<const CLAMP: bool>(
 /// AMD's Zen 3 the next triangle's loads of the same keys cannot take
 /// their values from a masked store in flight: they wait for it to reach
 /// the cache. Its fold needs a plain load of the old keys; with these
-/// loads, the store stays a plain one (the band loops ran 6–13 % faster,
-/// with 17–29 % fewer instructions).
+/// loads, the store stays a plain one (on Zen 3, frames of the bench's
+/// cases (b) to (d) 3–13 % faster, with 17–29 % fewer band instructions).
 #[inline(always)]
 fn read_keys<const N: usize>(slots: &[DepthKey]) -> [DepthKey; N] {
     const { assert!(N % 4 == 0) };
@@ -356,7 +356,7 @@ mod tests {
     use crate::render::occlusion::Z_SLACK;
 
     #[test]
-    fn volatile_reads_return_the_keys_in_order() {
+    fn volatile_reads_return_the_keys_in_order_and_masked_keys_lose() {
         let slots: Vec<DepthKey> = (0..13).map(|i| DepthKey::new(i as f32, 99)).collect();
         // At an odd offset, so that the 32-byte loads are not aligned.
         assert_eq!(read_keys::<8>(&slots[3..]), slots[3..11]);
