@@ -352,7 +352,7 @@ mod tests {
     use super::*;
     use crate::raster::clip::Vert;
     use crate::raster::SUBPIXEL_ONE;
-    use crate::render::frame::setup::{screen_of, Chunk};
+    use crate::render::frame::setup::Chunk;
     use crate::render::occlusion::Z_SLACK;
 
     #[test]
@@ -442,11 +442,7 @@ mod tests {
                     }
                 })
                 .collect();
-            let screen = [0, 1, 2].map(|i| screen_of(verts[i].clip, true, w as f32, h as f32, 0.1));
-            if screen.iter().any(|s| s.needs_clip) {
-                continue;
-            }
-            let Some(tri) = chunk.alone(screen, &verts, (w, h)) else {
+            let Some((screen, tri)) = chunk.alone(&verts, (w, h), 0.1) else {
                 continue;
             };
             let Some((setup, _)) = Setup::new(screen.map(|s| s.fixed), w, h) else {
@@ -518,12 +514,7 @@ mod tests {
                     }
                 })
                 .collect();
-            let screen =
-                [0, 1, 2].map(|i| screen_of(verts[i].clip, true, w as f32, h as f32, near));
-            if screen.iter().any(|s| s.needs_clip) {
-                continue;
-            }
-            let Some(tri) = chunk.alone(screen, &verts, (w, h)) else {
+            let Some((screen, tri)) = chunk.alone(&verts, (w, h), near) else {
                 continue;
             };
             let s = tri.v.map(|i| screen[i as usize]);

@@ -104,15 +104,21 @@ impl Chunk {
     }
 
     /// For tests: reset for a `w`×`h` viewport, then the triangle of the
-    /// three vertices `verts` (window data `screen`) set up alone, without
-    /// culling; the triangle, unless set-up rejected it.
+    /// three vertices `verts` (in front of the camera, whose near plane is
+    /// `near`) set up alone, without culling: their window data and the
+    /// triangle, unless a vertex needs clipping or set-up rejected it.
     #[cfg(test)]
     pub(super) fn alone(
         &mut self,
-        screen: [Screen; 3],
         verts: &[Vert],
         size: (u32, u32),
-    ) -> Option<&Tri> {
+        near: f32,
+    ) -> Option<([Screen; 3], &Tri)> {
+        let (w, h) = (size.0 as f32, size.1 as f32);
+        let screen = [0, 1, 2].map(|i| screen_of(verts[i].clip, true, w, h, near));
+        if screen.iter().any(|s| s.needs_clip) {
+            return None;
+        }
         let at = Placement {
             base: 0,
             object: 0,
@@ -122,7 +128,7 @@ impl Chunk {
         };
         self.reset(size.1.div_ceil(BAND_ROWS as u32) as usize);
         self.push(&at, screen, [0, 1, 2], 0, verts);
-        self.tris.first()
+        self.tris.first().map(|tri| (screen, tri))
     }
 
     /// Sets up one (sub)triangle of the vertices `v` of `verts` and bins it.
@@ -698,8 +704,7 @@ mod tests {
                     }
                 })
                 .collect();
-            let screen = [0, 1, 2].map(|i| screen_of(verts[i].clip, true, w as f32, h as f32, 0.3));
-            let Some(tri) = chunk.alone(screen, &verts, (w, h)) else {
+            let Some((screen, tri)) = chunk.alone(&verts, (w, h), 0.3) else {
                 continue;
             };
             tested += 1;
