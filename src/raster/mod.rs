@@ -10,6 +10,7 @@ mod fixed;
 pub(crate) mod setup;
 
 pub use fixed::{to_fixed, SUBPIXEL_BITS, SUBPIXEL_ONE};
+pub(crate) use fixed::{to_fixed_lanes, GUARD_LIMIT};
 pub use setup::Winding;
 
 use glam::Vec2;

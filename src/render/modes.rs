@@ -149,10 +149,6 @@ pub(crate) trait Mode: Sync {
     /// directional lights.
     const WORLD_FIRST: bool = false;
 
-    /// Whether the vertex stage shades (so that it pays to run
-    /// [`vertex`](Mode::vertex) on eight vertices at once).
-    const SHADES_VERTICES: bool = false;
-
     /// Whether the fragment has a shading point and normal of its own
     /// ([`surface`](Mode::surface)): then the mirror term is evaluated per
     /// pixel, against the triangle's geometric normal.
@@ -241,7 +237,6 @@ impl Mode for Gouraud {
     const NVAR: usize = 3;
     const NEEDS_NORMAL: bool = true;
     const NEEDS_FACE: bool = false;
-    const SHADES_VERTICES: bool = true;
     const PER_PIXEL: bool = false;
     #[inline(always)]
     fn vertex<R: Real>(

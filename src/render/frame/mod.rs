@@ -13,6 +13,7 @@
 mod deferred;
 pub(crate) mod depth;
 mod setup;
+mod vertex;
 
 use deferred::{shade_band_rows, shade_one};
 use depth::{block_far, depth_band, key, raster_keys, DepthKey};

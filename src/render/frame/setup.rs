@@ -15,7 +15,7 @@ use crate::render::occlusion::Z_SLACK;
 use crate::render::pool::Workers;
 use crate::render::Cull;
 use crate::scene::Scene;
-use crate::shade::lanes::{F8, LANES, V3};
+use crate::shade::lanes::LANES;
 use crate::shade::Lighting;
 use crate::simd::{builds, Build};
 
@@ -499,7 +499,7 @@ impl Stage<'_> {
         }
         let (lighting, clipper) = (self.lighting, self.clipper);
         parallel(self.workers, self.threads, jobs, |(oi, first, v, s)| {
-            let job = VertexJob {
+            let job = super::vertex::VertexJob {
                 object: &scene.objects[oi],
                 uniforms: &objects[oi],
                 lighting,
@@ -508,7 +508,7 @@ impl Stage<'_> {
                 size: (wf, hf),
                 near: self.near,
             };
-            vertices::<M>(self.build, &job, v, s);
+            super::vertex::vertices::<M>(self.build, &job, v, s);
         });
 
         // Triangle stage, in fixed chunks: reject, set up, bin.
@@ -550,87 +550,6 @@ impl Stage<'_> {
                 triangles::<M>(self.build, &job, chunk);
             },
         );
-    }
-}
-
-/// One slice of an object's vertices for the vertex stage.
-pub(super) struct VertexJob<'a> {
-    object: &'a crate::scene::Object,
-    uniforms: &'a ObjectUniforms,
-    lighting: &'a Lighting,
-    clipper: &'a Clipper,
-    /// Index of the slice's first vertex in the mesh.
-    first: usize,
-    /// Viewport size.
-    size: (f32, f32),
-    /// The camera's near plane distance.
-    near: f32,
-}
-
-builds! {
-    /// The vertex stage of one slice: clip position, varyings, window data.
-    fn vertices [M: Mode] [M] (_simd)
-    (job: &VertexJob, v: &mut [Vert], s: &mut [Screen]) {
-        vertices_body::<M>(job, v, s)
-    }
-}
-
-#[inline(always)]
-fn vertices_body<M: Mode>(job: &VertexJob, v: &mut [Vert], s: &mut [Screen]) {
-    let (o, u, first) = (job.object, job.uniforms, job.first);
-    let (pos, nrm) = (o.mesh.positions(), o.mesh.normals());
-    // Position, clip and screen coordinates one vertex at a time; the
-    // varyings eight at a time where the mode shades vertices.
-    let batch = if M::SHADES_VERTICES { LANES } else { 1 };
-    let mut start = 0;
-    for (vs, ss) in v.chunks_mut(batch).zip(s.chunks_mut(batch)) {
-        let mut world = [Vec3::ZERO; LANES];
-        let mut normal = [Vec3::ZERO; LANES];
-        let mut object = [Vec3::ZERO; LANES];
-        for (k, (vert, sc)) in vs.iter_mut().zip(ss.iter_mut()).enumerate() {
-            let (p, n) = (pos[first + start + k], nrm[first + start + k]);
-            world[k] = u.model.transform_point3(p.as_dvec3()).as_vec3();
-            if M::NEEDS_NORMAL {
-                normal[k] = (u.normal_matrix * n).normalize_or(Vec3::Z);
-            }
-            object[k] = p;
-            vert.clip = u.mvp * p.extend(1.0);
-            *sc = screen_of(
-                vert.clip,
-                job.clipper.inside(vert.clip),
-                job.size.0,
-                job.size.1,
-                job.near,
-            );
-        }
-        // A full batch is eight vertices only where the mode shades them.
-        if vs.len() == LANES {
-            let lanes = |a: &[Vec3; LANES]| {
-                V3::new(F8(a.map(|v| v.x)), F8(a.map(|v| v.y)), F8(a.map(|v| v.z)))
-            };
-            let [a, b] = M::vertex(
-                job.lighting,
-                u,
-                lanes(&world),
-                lanes(&normal),
-                lanes(&object),
-            );
-            for (l, vert) in vs.iter_mut().enumerate() {
-                vert.var = [a.x.0[l], a.y.0[l], a.z.0[l], b.x.0[l], b.y.0[l], b.z.0[l]];
-            }
-        } else {
-            for (k, vert) in vs.iter_mut().enumerate() {
-                let [a, b] = M::vertex(
-                    job.lighting,
-                    u,
-                    V3::from_vec3(world[k]),
-                    V3::from_vec3(normal[k]),
-                    V3::from_vec3(object[k]),
-                );
-                vert.var = [a.x, a.y, a.z, b.x, b.y, b.z];
-            }
-        }
-        start += vs.len();
     }
 }
 

@@ -1,0 +1,599 @@
+//! The vertex stage: per vertex, the clip position, the mode's varyings and
+//! the window data the setup snaps, eight vertices at a time.
+//!
+//! Each lane does the IEEE operations, in the order, that glam's products
+//! and [`screen_of`](super::setup::screen_of) do for one vertex, so the
+//! bits do not depend on the batch (the tests hold the two side by side).
+//! One vertex at a time, the stage took 170 instructions per vertex (of
+//! them a square root, two divisions and the branches of the clip tests),
+//! and a sixth of the 1M-triangle sphere's frame; in AVX2 intrinsics,
+//! eight at a time, it takes 90, most of them writing the vertices out.
+
+use glam::{DAffine3, I64Vec2, Mat3, Mat4, Vec3, Vec4};
+
+use super::depth::DepthKey;
+use super::setup::Screen;
+use crate::raster::clip::{Clipper, Vert};
+use crate::raster::to_fixed_lanes;
+use crate::render::modes::{Mode, ObjectUniforms};
+use crate::shade::lanes::{F8, LANES, V3};
+use crate::shade::Lighting;
+use crate::simd::{builds, Simd};
+
+/// Eight lanes of one coordinate.
+type Lanes = [f32; LANES];
+
+/// One slice of an object's vertices for the vertex stage.
+pub(super) struct VertexJob<'a> {
+    pub(super) object: &'a crate::scene::Object,
+    pub(super) uniforms: &'a ObjectUniforms,
+    pub(super) lighting: &'a Lighting,
+    pub(super) clipper: &'a Clipper,
+    /// Index of the slice's first vertex in the mesh.
+    pub(super) first: usize,
+    /// Viewport size.
+    pub(super) size: (f32, f32),
+    /// The camera's near plane distance.
+    pub(super) near: f32,
+}
+
+builds! {
+    /// The vertex stage of one slice: clip position, varyings, window data.
+    pub(super) fn vertices [M: Mode] [M] (simd)
+    (job: &VertexJob, v: &mut [Vert], s: &mut [Screen]) {
+        vertices_body::<M, _>(simd, job, v, s)
+    }
+}
+
+#[inline(always)]
+fn vertices_body<M: Mode, S: Simd>(simd: S, job: &VertexJob, v: &mut [Vert], s: &mut [Screen]) {
+    let (o, u, first) = (job.object, job.uniforms, job.first);
+    let n = v.len();
+    let pos = &o.mesh.positions()[first..first + n];
+    let nrm = &o.mesh.normals()[first..first + n];
+    let t = Transform {
+        model: u.model,
+        normal: u.normal_matrix,
+        mvp: u.mvp,
+        clipper: job.clipper,
+        size: job.size,
+        near: job.near,
+    };
+    let batches = v.chunks_mut(LANES).zip(s.chunks_mut(LANES));
+    for ((vs, ss), (ps, ns)) in batches.zip(pos.chunks(LANES).zip(nrm.chunks(LANES))) {
+        // A short last batch repeats its last vertex in the spare lanes.
+        let p = soa(ps);
+        let normals = M::NEEDS_NORMAL.then(|| soa(ns));
+        let b = batch(simd, &t, &p, normals.as_ref());
+        let v3 = |a: &[Lanes; 3]| V3::new(F8(a[0]), F8(a[1]), F8(a[2]));
+        let [a, c] = M::vertex(job.lighting, u, v3(&b.world), v3(&b.normal), v3(&p));
+        let var = [a.x.0, a.y.0, a.z.0, c.x.0, c.y.0, c.z.0];
+        let clip = &b.clip;
+        for (k, (vert, sc)) in vs.iter_mut().zip(ss.iter_mut()).enumerate() {
+            *vert = Vert {
+                clip: Vec4::new(clip[0][k], clip[1][k], clip[2][k], clip[3][k]),
+                var: [
+                    var[0][k], var[1][k], var[2][k], var[3][k], var[4][k], var[5][k],
+                ],
+            };
+            *sc = b.screen.get(k);
+        }
+    }
+}
+
+/// What the vertex stage applies to each vertex.
+struct Transform<'a> {
+    model: DAffine3,
+    normal: Mat3,
+    mvp: Mat4,
+    clipper: &'a Clipper,
+    size: (f32, f32),
+    near: f32,
+}
+
+/// Eight vertices after the transforms: world position, unit world
+/// normal (zero if not asked for), clip position and window data.
+struct BatchLanes {
+    world: [Lanes; 3],
+    normal: [Lanes; 3],
+    clip: [Lanes; 4],
+    screen: ScreenLanes,
+}
+
+/// The transforms of eight vertices at `p` with normals `n` (if the mode
+/// needs them): with AVX2 (`simd` proves it) in intrinsics, else in the
+/// plain lane functions below. Those the compiler laid out one vertex at a
+/// time (four rows of a matrix per instruction, a division per vertex).
+#[inline(always)]
+fn batch<S: Simd>(simd: S, t: &Transform, p: &[Lanes; 3], n: Option<&[Lanes; 3]>) -> BatchLanes {
+    #[cfg(target_arch = "x86_64")]
+    if let Some(avx2) = simd.avx2() {
+        return x86::batch(avx2, t, p, n);
+    }
+    let _ = simd;
+    let clip = clip_lanes(&t.mvp, p);
+    let inside = t.clipper.inside_lanes(&clip);
+    BatchLanes {
+        world: world_lanes(&t.model, p),
+        normal: n.map_or([[0.0; LANES]; 3], |n| normal_lanes(&t.normal, n)),
+        clip,
+        screen: ScreenLanes::new(&clip, &inside, t.size, t.near),
+    }
+}
+
+// The plain lane functions: loops over arrays, not closures or
+// `array::map`, which were not always inlined into the builds. The
+// compiler vectorized them one vertex at a time all the same (more
+// instructions than the scalar code they replaced), hence the AVX2 form.
+
+/// Up to eight vectors as lanes; a short batch repeats its last vector.
+#[inline(always)]
+fn soa(a: &[Vec3]) -> [Lanes; 3] {
+    let mut out = [[0.0; LANES]; 3];
+    let last = a.len() - 1;
+    for k in 0..LANES {
+        let v = a[k.min(last)];
+        out[0][k] = v.x;
+        out[1][k] = v.y;
+        out[2][k] = v.z;
+    }
+    out
+}
+
+/// `m.transform_point3(p.as_dvec3()).as_vec3()` in each lane: in `f64`.
+#[inline(always)]
+fn world_lanes(m: &DAffine3, p: &[Lanes; 3]) -> [Lanes; 3] {
+    let (a, t) = (m.matrix3.to_cols_array_2d(), m.translation.to_array());
+    let mut out = [[0.0; LANES]; 3];
+    for (r, row) in out.iter_mut().enumerate() {
+        for (k, o) in row.iter_mut().enumerate() {
+            let (x, y, z) = (p[0][k] as f64, p[1][k] as f64, p[2][k] as f64);
+            *o = (a[0][r] * x + a[1][r] * y + a[2][r] * z + t[r]) as f32;
+        }
+    }
+    out
+}
+
+/// `(m * n).normalize_or(Vec3::Z)` in each lane.
+#[inline(always)]
+fn normal_lanes(m: &Mat3, n: &[Lanes; 3]) -> [Lanes; 3] {
+    let a = m.to_cols_array_2d();
+    let mut v = [[0.0; LANES]; 3];
+    for (r, row) in v.iter_mut().enumerate() {
+        for (k, o) in row.iter_mut().enumerate() {
+            *o = a[0][r] * n[0][k] + a[1][r] * n[1][k] + a[2][r] * n[2][k];
+        }
+    }
+    let mut rcp = [0.0; LANES];
+    for (k, o) in rcp.iter_mut().enumerate() {
+        *o = 1.0 / (v[0][k] * v[0][k] + v[1][k] * v[1][k] + v[2][k] * v[2][k]).sqrt();
+    }
+    let z = Vec3::Z.to_array();
+    for (r, row) in v.iter_mut().enumerate() {
+        for (k, o) in row.iter_mut().enumerate() {
+            let ok = rcp[k].is_finite() && rcp[k] > 0.0;
+            *o = if ok { *o * rcp[k] } else { z[r] };
+        }
+    }
+    v
+}
+
+/// `m * p.extend(1.0)` in each lane (glam's order: column by column).
+#[inline(always)]
+fn clip_lanes(m: &Mat4, p: &[Lanes; 3]) -> [Lanes; 4] {
+    let a = m.to_cols_array_2d();
+    let mut out = [[0.0; LANES]; 4];
+    for (r, row) in out.iter_mut().enumerate() {
+        for (k, o) in row.iter_mut().enumerate() {
+            // The last column times 1 is the column, exactly.
+            *o = a[0][r] * p[0][k] + a[1][r] * p[1][k] + a[2][r] * p[2][k] + a[3][r];
+        }
+    }
+    out
+}
+
+/// [`screen_of`](super::setup::screen_of) of eight clip positions, as
+/// lanes: the snapped position, depth and 1/w, and whether the vertex
+/// needs clipping (then the others are 0, as in `screen_of`).
+#[derive(Clone, Copy, Default)]
+struct ScreenLanes {
+    fx: [i32; LANES],
+    fy: [i32; LANES],
+    z: Lanes,
+    inv_w: Lanes,
+    needs_clip: [bool; LANES],
+}
+
+impl ScreenLanes {
+    /// The window data of clip positions `c` whose `inside` tests are
+    /// given, for a viewport of `size` and a camera whose near plane is at
+    /// `near`.
+    #[inline(always)]
+    fn new(c: &[Lanes; 4], inside: &[bool; LANES], size: (f32, f32), near: f32) -> Self {
+        let (w, h) = size;
+        // `window`, lane by lane.
+        let (mut inv_w, mut x, mut y) = ([0.0; LANES], [0.0; LANES], [0.0; LANES]);
+        for k in 0..LANES {
+            inv_w[k] = 1.0 / c[3][k];
+            x[k] = (c[0][k] * inv_w[k] + 1.0) * 0.5 * w;
+            y[k] = (1.0 - c[1][k] * inv_w[k]) * 0.5 * h;
+        }
+        let (mut fx, mut fy, snapped) = to_fixed_lanes(&x, &y);
+        let mut z = [0.0; LANES];
+        let mut needs_clip = [false; LANES];
+        for k in 0..LANES {
+            let keep = inside[k] && snapped[k];
+            needs_clip[k] = !keep;
+            fx[k] = if keep { fx[k] } else { 0 };
+            fy[k] = if keep { fy[k] } else { 0 };
+            z[k] = if keep {
+                DepthKey::vertex_depth(near, inv_w[k])
+            } else {
+                0.0
+            };
+            inv_w[k] = if keep { inv_w[k] } else { 0.0 };
+        }
+        ScreenLanes {
+            fx,
+            fy,
+            z,
+            inv_w,
+            needs_clip,
+        }
+    }
+
+    /// Lane `k`.
+    #[inline(always)]
+    fn get(&self, k: usize) -> Screen {
+        Screen {
+            fixed: I64Vec2::new(self.fx[k] as i64, self.fy[k] as i64),
+            z: self.z[k],
+            inv_w: self.inv_w[k],
+            needs_clip: self.needs_clip[k],
+        }
+    }
+}
+
+/// The AVX2 form of [`batch`]. It takes the [`Avx2`](crate::simd::Avx2)
+/// token, which exists only where the CPU has AVX2: that is what makes the
+/// call of the `#[target_feature]` function inside sound. Each lane is the
+/// plain form's IEEE operations in its order (no fused multiply-adds).
+#[cfg(target_arch = "x86_64")]
+mod x86 {
+    use super::{BatchLanes, Lanes, ScreenLanes, Transform, LANES};
+    use crate::raster::GUARD_LIMIT;
+    use crate::raster::SUBPIXEL_ONE;
+    use crate::simd::Avx2;
+    use std::arch::x86_64::*;
+
+    #[inline(always)]
+    pub(super) fn batch(
+        _: Avx2,
+        t: &Transform,
+        p: &[Lanes; 3],
+        n: Option<&[Lanes; 3]>,
+    ) -> BatchLanes {
+        // SAFETY: the token proves AVX2.
+        unsafe { batch_avx2(t, p, n) }
+    }
+
+    #[inline]
+    #[target_feature(enable = "avx2")]
+    unsafe fn batch_avx2(t: &Transform, p: &[Lanes; 3], n: Option<&[Lanes; 3]>) -> BatchLanes {
+        let mut out = BatchLanes {
+            world: [[0.0; LANES]; 3],
+            normal: [[0.0; LANES]; 3],
+            clip: [[0.0; LANES]; 4],
+            screen: ScreenLanes::default(),
+        };
+        // SAFETY (every block below): unaligned loads and stores of eight
+        // `f32`s or `i32`s, or four of them, that exist.
+        let load = |a: &Lanes| unsafe { _mm256_loadu_ps(a.as_ptr()) };
+        let store = |a: &mut Lanes, v: __m256| unsafe { _mm256_storeu_ps(a.as_mut_ptr(), v) };
+        let (mul, add, sub) = (_mm256_mul_ps, _mm256_add_ps, _mm256_sub_ps);
+        let set = _mm256_set1_ps;
+        let (px, py, pz) = (load(&p[0]), load(&p[1]), load(&p[2]));
+
+        // World position in f64, four lanes at a time.
+        let (a, tr) = (
+            t.model.matrix3.to_cols_array_2d(),
+            t.model.translation.to_array(),
+        );
+        for half in 0..2 {
+            let half_pd =
+                |c: &Lanes| unsafe { _mm256_cvtps_pd(_mm_loadu_ps(c[4 * half..].as_ptr())) };
+            let q = [half_pd(&p[0]), half_pd(&p[1]), half_pd(&p[2])];
+            for r in 0..3 {
+                let (s, mul, add) = (_mm256_set1_pd, _mm256_mul_pd, _mm256_add_pd);
+                let (x, y) = (mul(s(a[0][r]), q[0]), mul(s(a[1][r]), q[1]));
+                let v = _mm256_cvtpd_ps(add(add(add(x, y), mul(s(a[2][r]), q[2])), s(tr[r])));
+                let to = out.world[r][4 * half..].as_mut_ptr();
+                unsafe { _mm_storeu_ps(to, v) };
+            }
+        }
+
+        // Unit normal: `normalize_or(Z)`, where `1/|v|` is finite and positive.
+        let abs = |v: __m256| _mm256_andnot_ps(set(-0.0), v);
+        if let Some(n) = n {
+            let (nx, ny, nz) = (load(&n[0]), load(&n[1]), load(&n[2]));
+            let a = t.normal.to_cols_array_2d();
+            let row = |r: usize| {
+                let (x, y) = (mul(set(a[0][r]), nx), mul(set(a[1][r]), ny));
+                add(add(x, y), mul(set(a[2][r]), nz))
+            };
+            let v = [row(0), row(1), row(2)];
+            let dot = add(add(mul(v[0], v[0]), mul(v[1], v[1])), mul(v[2], v[2]));
+            let rcp = _mm256_div_ps(set(1.0), _mm256_sqrt_ps(dot));
+            let ok = _mm256_and_ps(
+                _mm256_cmp_ps::<_CMP_LT_OQ>(abs(rcp), set(f32::INFINITY)),
+                _mm256_cmp_ps::<_CMP_GT_OQ>(rcp, set(0.0)),
+            );
+            let z = glam::Vec3::Z.to_array();
+            for r in 0..3 {
+                store(
+                    &mut out.normal[r],
+                    _mm256_blendv_ps(set(z[r]), mul(v[r], rcp), ok),
+                );
+            }
+        }
+
+        // Clip position, column by column; the last column times 1 is itself.
+        let m = t.mvp.to_cols_array_2d();
+        let row = |r: usize| {
+            let (x, y) = (mul(set(m[0][r]), px), mul(set(m[1][r]), py));
+            add(add(add(x, y), mul(set(m[2][r]), pz)), set(m[3][r]))
+        };
+        let c = [row(0), row(1), row(2), row(3)];
+        for (r, &v) in c.iter().enumerate() {
+            store(&mut out.clip[r], v);
+        }
+        let [cx, cy, cz, cw] = c;
+
+        // Inside every clipped plane, and finite.
+        let finite = |v: __m256| _mm256_cmp_ps::<_CMP_LT_OQ>(abs(v), set(f32::INFINITY));
+        let at_least_0 = |v: __m256| _mm256_cmp_ps::<_CMP_GE_OQ>(v, set(0.0));
+        let [gx, gy, far] = t.clipper.planes();
+        let mut keep = _mm256_and_ps(
+            _mm256_and_ps(finite(cx), finite(cy)),
+            _mm256_and_ps(finite(cz), finite(cw)),
+        );
+        for d in [
+            add(cz, cw),
+            sub(set(far), cw),
+            sub(mul(set(gx), cw), cx),
+            add(mul(set(gx), cw), cx),
+            sub(mul(set(gy), cw), cy),
+            add(mul(set(gy), cw), cy),
+        ] {
+            keep = _mm256_and_ps(keep, at_least_0(d));
+        }
+
+        // Window position, depth and 1/w, then the snap to fixed point.
+        let (w, h) = t.size;
+        let inv_w = _mm256_div_ps(set(1.0), cw);
+        let x = mul(mul(add(mul(cx, inv_w), set(1.0)), set(0.5)), set(w));
+        let y = mul(mul(sub(set(1.0), mul(cy, inv_w)), set(0.5)), set(h));
+        let in_band = |v: __m256| _mm256_cmp_ps::<_CMP_LE_OQ>(abs(v), set(GUARD_LIMIT));
+        keep = _mm256_and_ps(keep, _mm256_and_ps(in_band(x), in_band(y)));
+        let snap = |v: __m256| -> __m256i {
+            // Zero where not kept, then `f32::round`: half away from zero.
+            let a = _mm256_and_ps(mul(v, set(SUBPIXEL_ONE as f32)), keep);
+            let t = _mm256_round_ps::<{ _MM_FROUND_TO_ZERO | _MM_FROUND_NO_EXC }>(a);
+            let tie = _mm256_cmp_ps::<_CMP_GE_OQ>(abs(sub(a, t)), set(0.5));
+            let one = _mm256_or_ps(_mm256_and_ps(a, set(-0.0)), set(1.0));
+            _mm256_cvttps_epi32(_mm256_blendv_ps(t, add(t, one), tie))
+        };
+        let s = &mut out.screen;
+        unsafe {
+            _mm256_storeu_si256(s.fx.as_mut_ptr().cast(), snap(x));
+            _mm256_storeu_si256(s.fy.as_mut_ptr().cast(), snap(y));
+        }
+        store(&mut s.z, _mm256_and_ps(mul(set(t.near), inv_w), keep));
+        store(&mut s.inv_w, _mm256_and_ps(inv_w, keep));
+        let kept = _mm256_movemask_ps(keep);
+        for (k, needs) in s.needs_clip.iter_mut().enumerate() {
+            *needs = kept & (1 << k) == 0;
+        }
+        out
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::setup::screen_of;
+    use super::*;
+    use crate::simd::{Build, Portable};
+    use glam::{DMat3, DVec3, Quat};
+
+    /// A small xorshift generator of values in `[lo, hi)`.
+    struct Rng(u64);
+    impl Rng {
+        fn next(&mut self, lo: f32, hi: f32) -> f32 {
+            self.0 ^= self.0 << 13;
+            self.0 ^= self.0 >> 7;
+            self.0 ^= self.0 << 17;
+            lo + (hi - lo) * ((self.0 >> 40) as f32 / (1u64 << 24) as f32)
+        }
+    }
+
+    /// Every lane function against glam and `screen_of` on one vertex at a
+    /// time: random transforms (rotated, scaled, sheared, translated) and
+    /// positions in front of, behind, beside and at the eye, including
+    /// zero normals (the fallback) and non-finite positions.
+    #[test]
+    fn lanes_give_the_bits_of_one_vertex_at_a_time() {
+        let mut rng = Rng(0x9e37_79b9_7f4a_7c15);
+        for case in 0..200 {
+            let (w, h, near) = (1920.0, 1080.0, 0.1);
+            let rot = Quat::from_euler(
+                glam::EulerRot::XYZ,
+                rng.next(-3.0, 3.0),
+                rng.next(-3.0, 3.0),
+                rng.next(-3.0, 3.0),
+            );
+            let scale =
+                glam::Vec3::new(rng.next(0.1, 3.0), rng.next(0.1, 3.0), rng.next(-3.0, 3.0));
+            let shear = DMat3::from_cols(
+                DVec3::X,
+                DVec3::new(rng.next(-0.5, 0.5) as f64, 1.0, 0.0),
+                DVec3::Z,
+            );
+            let model = DAffine3::from_mat3_translation(
+                shear
+                    * glam::DMat3::from_quat(rot.as_dquat())
+                    * DMat3::from_diagonal(scale.as_dvec3()),
+                DVec3::new(
+                    rng.next(-2.0, 2.0) as f64,
+                    rng.next(-2.0, 2.0) as f64,
+                    rng.next(-6.0, 0.0) as f64,
+                ),
+            );
+            // A right-handed perspective (OpenGL's depth range) from an eye
+            // on +z looking at the origin.
+            let (fov, far) = (rng.next(0.3, 2.0), 100.0);
+            let f = 1.0 / (fov / 2.0).tan();
+            let proj = Mat4::from_cols(
+                Vec4::new(f * h / w, 0.0, 0.0, 0.0),
+                Vec4::new(0.0, f, 0.0, 0.0),
+                Vec4::new(0.0, 0.0, (far + near) / (near - far), -1.0),
+                Vec4::new(0.0, 0.0, 2.0 * far * near / (near - far), 0.0),
+            );
+            let view = Mat4::from_translation(glam::Vec3::new(0.0, 0.0, -rng.next(0.0, 4.0)));
+            let mvp = proj * view * Mat4::from(model.as_affine3a());
+            let normal_matrix = model.matrix3.inverse().transpose().as_mat3();
+            let clipper = Clipper::new(w as u32, h as u32, 100.0);
+            let mut point = |k: usize| -> (Vec3, Vec3) {
+                let p = match (case + k) % 23 {
+                    0 => Vec3::ZERO,
+                    1 => Vec3::new(f32::NAN, 0.0, 0.0),
+                    2 => Vec3::new(0.0, f32::INFINITY, 1.0),
+                    _ => Vec3::new(
+                        rng.next(-5.0, 5.0),
+                        rng.next(-5.0, 5.0),
+                        rng.next(-5.0, 5.0),
+                    ),
+                };
+                let n = if (case + k) % 7 == 0 {
+                    Vec3::ZERO
+                } else {
+                    Vec3::new(
+                        rng.next(-1.0, 1.0),
+                        rng.next(-1.0, 1.0),
+                        rng.next(-1.0, 1.0),
+                    )
+                };
+                (p, n)
+            };
+            let pts: Vec<(Vec3, Vec3)> = (0..LANES).map(&mut point).collect();
+            let lanes = |f: fn(&(Vec3, Vec3)) -> Vec3| -> [Lanes; 3] {
+                let v: Vec<Vec3> = pts.iter().map(f).collect();
+                [0, 1, 2].map(|r| std::array::from_fn(|k| v[k][r]))
+            };
+            let (p, n) = (lanes(|q| q.0), lanes(|q| q.1));
+            let t = Transform {
+                model,
+                normal: normal_matrix,
+                mvp,
+                clipper: &clipper,
+                size: (w, h),
+                near,
+            };
+            for b in [
+                batch(Portable, &t, &p, Some(&n)),
+                batch(Build::detect(), &t, &p, Some(&n)),
+            ] {
+                check(&b, &t, &pts);
+            }
+        }
+    }
+
+    /// The same bits, or both NaN (whose payloads may differ with the
+    /// order of an operation's operands).
+    fn same(a: &[f32], b: &[f32]) -> bool {
+        a.iter()
+            .zip(b)
+            .all(|(x, y)| x.to_bits() == y.to_bits() || (x.is_nan() && y.is_nan()))
+    }
+
+    /// Each lane of `b` against glam and `screen_of` on its vertex of
+    /// `pts` (position, normal) alone.
+    fn check(b: &BatchLanes, t: &Transform, pts: &[(Vec3, Vec3)]) {
+        let BatchLanes {
+            world,
+            normal,
+            clip,
+            screen,
+        } = b;
+        let (model, normal_matrix, mvp, clipper) = (t.model, t.normal, t.mvp, t.clipper);
+        let ((w, h), near) = (t.size, t.near);
+        for (k, &(pk, nk)) in pts.iter().enumerate() {
+            let at = |a: &[Lanes; 3]| Vec3::new(a[0][k], a[1][k], a[2][k]);
+            let want_world = model.transform_point3(pk.as_dvec3()).as_vec3();
+            assert!(
+                same(&at(world).to_array(), &want_world.to_array()),
+                "world of {pk}"
+            );
+            let want_normal = (normal_matrix * nk).normalize_or(Vec3::Z);
+            assert!(
+                same(&at(normal).to_array(), &want_normal.to_array()),
+                "normal of {nk}"
+            );
+            let want_clip = mvp * pk.extend(1.0);
+            let got_clip = Vec4::new(clip[0][k], clip[1][k], clip[2][k], clip[3][k]);
+            assert!(
+                same(&got_clip.to_array(), &want_clip.to_array()),
+                "clip of {pk}"
+            );
+            let want = screen_of(want_clip, clipper.inside(want_clip), w, h, near);
+            let got = screen.get(k);
+            assert_eq!(got.needs_clip, want.needs_clip, "clipping of {pk}");
+            assert_eq!(
+                (got.fixed, got.z.to_bits(), got.inv_w.to_bits()),
+                (want.fixed, want.z.to_bits(), want.inv_w.to_bits()),
+                "window data of {pk}"
+            );
+        }
+    }
+
+    /// Window positions whose snap ties (half a sub-pixel step, where
+    /// `f32::round` goes away from zero) and their neighbours, through
+    /// both forms of `batch`: clip positions are the object positions
+    /// (w = 1) in a 2×2 viewport, so a window `x` is `p.x + 1`.
+    #[test]
+    fn batches_snap_ties_away_from_zero() {
+        let clipper = Clipper::new(2, 2, 10.0);
+        let t = Transform {
+            model: DAffine3::IDENTITY,
+            normal: Mat3::IDENTITY,
+            mvp: Mat4::IDENTITY,
+            clipper: &clipper,
+            size: (2.0, 2.0),
+            near: 0.1,
+        };
+        let one = crate::raster::SUBPIXEL_ONE as f32;
+        let mut xs = Vec::new();
+        for k in -3000..3000 {
+            let tie = (k as f32 + 0.5) / one;
+            let ulps = |v: f32, d: i32| f32::from_bits((v.to_bits() as i32 + d) as u32);
+            xs.extend([tie, ulps(tie, 1), ulps(tie, -1)]);
+        }
+        for chunk in xs.chunks(LANES) {
+            // Window x is p.x + 1 and window y is 1 − p.y: p = (x − 1, 1 − x).
+            let pts: Vec<(Vec3, Vec3)> = (0..LANES)
+                .map(|k| {
+                    let x = chunk[k % chunk.len()];
+                    (Vec3::new(x - 1.0, 1.0 - x, 0.0), Vec3::Z)
+                })
+                .collect();
+            let p: [Lanes; 3] = [0, 1, 2].map(|r| std::array::from_fn(|k| pts[k].0[r]));
+            let n: [Lanes; 3] = [0, 1, 2].map(|r| std::array::from_fn(|k| pts[k].1[r]));
+            for b in [
+                batch(Portable, &t, &p, Some(&n)),
+                batch(Build::detect(), &t, &p, Some(&n)),
+            ] {
+                check(&b, &t, &pts);
+                assert!(b.screen.needs_clip.iter().all(|&c| !c));
+            }
+        }
+    }
+}
