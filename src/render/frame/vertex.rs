@@ -4,10 +4,11 @@
 //! Each lane does the IEEE operations, in the order, that glam's products
 //! and [`screen_of`](super::setup::screen_of) do for one vertex, so the
 //! bits do not depend on the batch (the tests hold the two side by side).
-//! One vertex at a time, the stage took 170 instructions per vertex (of
+//! One vertex at a time, the stage took 169 instructions per vertex (of
 //! them a square root, two divisions and the branches of the clip tests),
 //! and a sixth of the 1M-triangle sphere's frame; in AVX2 intrinsics,
-//! eight at a time, it takes 90, most of them writing the vertices out.
+//! eight at a time, it takes 110, most of them gathering the positions
+//! and writing the vertices out.
 
 use glam::{DAffine3, I64Vec2, Mat3, Mat4, Vec3, Vec4};
 
