@@ -93,12 +93,12 @@ impl Clipper {
     }
 
     /// [`inside`](Self::inside) of eight (or `N`) vertices, given as their
-    /// `x`, `y`, `z` and `w` lanes: the same tests, written so that the
-    /// compiler keeps them in SIMD registers.
+    /// `x`, `y`, `z` and `w` lanes: the same tests, without branches (the
+    /// portable build's vertex stage; its AVX2 build has them in
+    /// intrinsics).
     #[inline(always)]
     pub(crate) fn inside_lanes<const N: usize>(&self, c: &[[f32; N]; 4]) -> [bool; N] {
-        // A loop over an array, which the compiler vectorizes (`from_fn`
-        // was not always inlined).
+        // A loop, not `from_fn`, which was not always inlined.
         let mut out = [false; N];
         for (k, o) in out.iter_mut().enumerate() {
             let v = Vec4::new(c[0][k], c[1][k], c[2][k], c[3][k]);

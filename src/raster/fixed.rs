@@ -33,8 +33,9 @@ pub fn to_fixed(v: Vec2) -> Option<I64Vec2> {
 /// [`to_fixed`] of eight positions, given as their `x` and `y` lanes: the
 /// snapped coordinates and, per lane, whether the position is inside the
 /// guard band (where not, both coordinates are 0). The same bits as
-/// [`to_fixed`] lane by lane, in operations the compiler keeps in SIMD
-/// registers (the guard band fits `i32`).
+/// [`to_fixed`] lane by lane, without branches or calls (the guard band
+/// fits `i32`): the portable build's vertex stage; its AVX2 build has the
+/// same steps in intrinsics.
 #[inline(always)]
 pub(crate) fn to_fixed_lanes<const N: usize>(
     x: &[f32; N],
@@ -48,9 +49,8 @@ pub(crate) fn to_fixed_lanes<const N: usize>(
     (snap(x, &ok), snap(y, &ok), ok)
 }
 
-/// `(v · SUBPIXEL_ONE).round()` where `ok`, else 0, lane by lane: a loop
-/// over arrays, which the compiler vectorizes (a closure here was not
-/// always inlined).
+/// `(v · SUBPIXEL_ONE).round()` where `ok`, else 0, lane by lane (a
+/// function, not a closure, which was not always inlined).
 #[inline(always)]
 fn snap<const N: usize>(v: &[f32; N], ok: &[bool; N]) -> [i32; N] {
     let s = SUBPIXEL_ONE as f32;

@@ -6,9 +6,10 @@
 //! and a pixel's colour is computed from its own triangle's data alone, so
 //! results are bit-identical for any draw order of bands or threads.
 //!
-//! Here: the frame's order of work and the band loop. `setup` holds the
-//! vertex and triangle stages, `depth` the rasterization into depth keys
-//! and the occlusion bounds, `deferred` the shading of visible pixels.
+//! Here: the frame's order of work and the band loop. `vertex` holds the
+//! vertex stage, `setup` its slices' scheduling and the triangle stage,
+//! `depth` the rasterization into depth keys and the occlusion bounds,
+//! `deferred` the shading of visible pixels.
 
 mod deferred;
 pub(crate) mod depth;

@@ -1,6 +1,7 @@
-//! The geometry stages of a frame: the vertex stage (once per vertex, in
-//! parallel slices) and triangle setup (cull, snap, edge planes, depth
-//! plane, binning into bands) in fixed chunks of input triangles.
+//! The geometry stages of a frame: which vertex slices the vertex stage
+//! (`vertex`) computes, in parallel, and triangle setup (cull, snap, edge
+//! planes, depth plane, binning into bands) in fixed chunks of input
+//! triangles.
 
 use glam::{I64Vec2, Vec3};
 
