@@ -77,40 +77,17 @@ impl Clipper {
     }
 
     /// Whether a vertex is inside every clipped plane (the common case: its
-    /// triangles need no clipping): one vertex of
-    /// [`inside_lanes`](Self::inside_lanes), which the vertex stage runs,
-    /// written plainly, for the tests.
-    #[cfg(test)]
+    /// triangles need no clipping).
+    #[inline]
     pub fn inside(&self, c: Vec4) -> bool {
         c.is_finite() && self.clip_code(c) == 0
     }
 
     /// The clipped planes' constants `[gx, gy, far]`: a vertex is inside
     /// where `z + w`, `far − w`, `gx·w ∓ x` and `gy·w ∓ y` are all at least
-    /// 0 (see [`inside_lanes`](Self::inside_lanes)), for SIMD forms of it.
+    /// 0 (see [`inside`](Self::inside)), for SIMD forms of it.
     pub(crate) fn planes(&self) -> [f32; 3] {
         [self.gx, self.gy, self.far]
-    }
-
-    /// [`inside`](Self::inside) of eight (or `N`) vertices, given as their
-    /// `x`, `y`, `z` and `w` lanes: the same tests, without branches (the
-    /// portable build's vertex stage; its AVX2 build has them in
-    /// intrinsics).
-    #[inline(always)]
-    pub(crate) fn inside_lanes<const N: usize>(&self, c: &[[f32; N]; 4]) -> [bool; N] {
-        // A loop, not `from_fn`, which was not always inlined.
-        let mut out = [false; N];
-        for (k, o) in out.iter_mut().enumerate() {
-            let v = Vec4::new(c[0][k], c[1][k], c[2][k], c[3][k]);
-            let finite = v.x.is_finite() & v.y.is_finite() & v.z.is_finite() & v.w.is_finite();
-            // Not `any`: a short-circuit is a branch per lane. Distances
-            // of finite lanes are never NaN, so `≥ 0` is "not below 0".
-            *o = self
-                .distances(v)
-                .iter()
-                .fold(finite, |inside, &d| inside & (d >= 0.0));
-        }
-        out
     }
 
     /// Signed distances to the planes that are clipped (inside ≥ 0).
@@ -199,56 +176,6 @@ impl Clipper {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    /// `inside_lanes` against `inside`, vertex by vertex, on vertices on
-    /// both sides of every plane, on them, and not finite.
-    #[test]
-    fn lanes_are_inside_as_one_vertex_is() {
-        let c = Clipper::new(640, 360, 50.0);
-        let values = [
-            0.0,
-            -0.0,
-            1.0,
-            -1.0,
-            0.5,
-            49.0,
-            50.0,
-            51.0,
-            -51.0,
-            102.4,
-            -102.4,
-            205.0,
-            -205.0,
-            1e30,
-            -1e30,
-            3e38,
-            f32::NAN,
-            f32::INFINITY,
-            f32::NEG_INFINITY,
-        ];
-        let n = values.len();
-        let mut all = Vec::new();
-        for i in 0..n * n * n {
-            let (a, b, d) = (i % n, i / n % n, i / (n * n));
-            let w = values[d];
-            all.push([
-                values[a] * w.abs().max(1.0),
-                values[b],
-                values[(a + b) % n],
-                w,
-            ]);
-            all.push([values[b], values[a] * 0.02 * w, -w, w]);
-        }
-        for batch in all.chunks(8) {
-            let lanes: [[f32; 8]; 4] =
-                std::array::from_fn(|r| std::array::from_fn(|k| batch[k % batch.len()][r]));
-            let inside = c.inside_lanes(&lanes);
-            for k in 0..8 {
-                let v = batch[k % batch.len()];
-                assert_eq!(inside[k], c.inside(Vec4::from_array(v)), "{v:?}");
-            }
-        }
-    }
 
     fn v(x: f32, y: f32, z: f32, w: f32) -> Vert {
         Vert {

@@ -9,8 +9,8 @@ pub(crate) mod clip;
 mod fixed;
 pub(crate) mod setup;
 
+pub(crate) use fixed::GUARD_LIMIT;
 pub use fixed::{to_fixed, SUBPIXEL_BITS, SUBPIXEL_ONE};
-pub(crate) use fixed::{to_fixed_lanes, GUARD_LIMIT};
 pub use setup::Winding;
 
 use glam::Vec2;

@@ -12,10 +12,10 @@
 
 use glam::{DAffine3, I64Vec2, Mat3, Mat4, Vec3, Vec4};
 
-use super::depth::DepthKey;
+use super::setup::screen_of;
+
 use super::setup::Screen;
 use crate::raster::clip::{Clipper, Vert};
-use crate::raster::to_fixed_lanes;
 use crate::render::modes::{Mode, ObjectUniforms};
 use crate::shade::lanes::{F8, LANES, V3};
 use crate::shade::Lighting;
@@ -102,9 +102,11 @@ struct BatchLanes {
 }
 
 /// The transforms of eight vertices at `p` with normals `n` (if the mode
-/// needs them): with AVX2 (`simd` proves it) in intrinsics, else in the
-/// plain lane functions below. Those the compiler laid out one vertex at a
-/// time (four rows of a matrix per instruction, a division per vertex).
+/// needs them): with AVX2 (`simd` proves it) in intrinsics, else one vertex
+/// at a time by glam and `screen_of`, which the AVX2 form matches bit for
+/// bit. (Plain eight-lane loops were tried for the portable build: the
+/// compiler vectorized them one vertex at a time, in more instructions
+/// than this.)
 #[inline(always)]
 fn batch<S: Simd>(simd: S, t: &Transform, p: &[Lanes; 3], n: Option<&[Lanes; 3]>) -> BatchLanes {
     #[cfg(target_arch = "x86_64")]
@@ -112,20 +114,35 @@ fn batch<S: Simd>(simd: S, t: &Transform, p: &[Lanes; 3], n: Option<&[Lanes; 3]>
         return x86::batch(avx2, t, p, n);
     }
     let _ = simd;
-    let clip = clip_lanes(&t.mvp, p);
-    let inside = t.clipper.inside_lanes(&clip);
-    BatchLanes {
-        world: world_lanes(&t.model, p),
-        normal: n.map_or([[0.0; LANES]; 3], |n| normal_lanes(&t.normal, n)),
-        clip,
-        screen: ScreenLanes::new(&clip, &inside, t.size, t.near),
+    let mut out = BatchLanes {
+        world: [[0.0; LANES]; 3],
+        normal: [[0.0; LANES]; 3],
+        clip: [[0.0; LANES]; 4],
+        screen: ScreenLanes::default(),
+    };
+    for k in 0..LANES {
+        let q = Vec3::new(p[0][k], p[1][k], p[2][k]);
+        let world = t.model.transform_point3(q.as_dvec3()).as_vec3();
+        let clip = t.mvp * q.extend(1.0);
+        let normal = n.map_or(Vec3::ZERO, |n| {
+            (t.normal * Vec3::new(n[0][k], n[1][k], n[2][k])).normalize_or(Vec3::Z)
+        });
+        for r in 0..3 {
+            out.world[r][k] = world[r];
+            out.normal[r][k] = normal[r];
+        }
+        for r in 0..4 {
+            out.clip[r][k] = clip[r];
+        }
+        let (w, h) = t.size;
+        let sc = screen_of(clip, t.clipper.inside(clip), w, h, t.near);
+        let s = &mut out.screen;
+        // In the guard band (else 0, as `screen_of` leaves it), so in `i32`.
+        (s.fx[k], s.fy[k]) = (sc.fixed.x as i32, sc.fixed.y as i32);
+        (s.z[k], s.inv_w[k], s.needs_clip[k]) = (sc.z, sc.inv_w, sc.needs_clip);
     }
+    out
 }
-
-// The plain lane functions: loops over arrays, not closures or
-// `array::map`, which were not always inlined into the builds. The
-// compiler vectorized them one vertex at a time all the same (more
-// instructions than the scalar code they replaced), hence the AVX2 form.
 
 /// Up to eight vectors as lanes; a short batch repeats its last vector.
 #[inline(always)]
@@ -137,58 +154,6 @@ fn soa(a: &[Vec3]) -> [Lanes; 3] {
         out[0][k] = v.x;
         out[1][k] = v.y;
         out[2][k] = v.z;
-    }
-    out
-}
-
-/// `m.transform_point3(p.as_dvec3()).as_vec3()` in each lane: in `f64`.
-#[inline(always)]
-fn world_lanes(m: &DAffine3, p: &[Lanes; 3]) -> [Lanes; 3] {
-    let (a, t) = (m.matrix3.to_cols_array_2d(), m.translation.to_array());
-    let mut out = [[0.0; LANES]; 3];
-    for (r, row) in out.iter_mut().enumerate() {
-        for (k, o) in row.iter_mut().enumerate() {
-            let (x, y, z) = (p[0][k] as f64, p[1][k] as f64, p[2][k] as f64);
-            *o = (a[0][r] * x + a[1][r] * y + a[2][r] * z + t[r]) as f32;
-        }
-    }
-    out
-}
-
-/// `(m * n).normalize_or(Vec3::Z)` in each lane.
-#[inline(always)]
-fn normal_lanes(m: &Mat3, n: &[Lanes; 3]) -> [Lanes; 3] {
-    let a = m.to_cols_array_2d();
-    let mut v = [[0.0; LANES]; 3];
-    for (r, row) in v.iter_mut().enumerate() {
-        for (k, o) in row.iter_mut().enumerate() {
-            *o = a[0][r] * n[0][k] + a[1][r] * n[1][k] + a[2][r] * n[2][k];
-        }
-    }
-    let mut rcp = [0.0; LANES];
-    for (k, o) in rcp.iter_mut().enumerate() {
-        *o = 1.0 / (v[0][k] * v[0][k] + v[1][k] * v[1][k] + v[2][k] * v[2][k]).sqrt();
-    }
-    let z = Vec3::Z.to_array();
-    for (r, row) in v.iter_mut().enumerate() {
-        for (k, o) in row.iter_mut().enumerate() {
-            let ok = rcp[k].is_finite() && rcp[k] > 0.0;
-            *o = if ok { *o * rcp[k] } else { z[r] };
-        }
-    }
-    v
-}
-
-/// `m * p.extend(1.0)` in each lane (glam's order: column by column).
-#[inline(always)]
-fn clip_lanes(m: &Mat4, p: &[Lanes; 3]) -> [Lanes; 4] {
-    let a = m.to_cols_array_2d();
-    let mut out = [[0.0; LANES]; 4];
-    for (r, row) in out.iter_mut().enumerate() {
-        for (k, o) in row.iter_mut().enumerate() {
-            // The last column times 1 is the column, exactly.
-            *o = a[0][r] * p[0][k] + a[1][r] * p[1][k] + a[2][r] * p[2][k] + a[3][r];
-        }
     }
     out
 }
@@ -206,43 +171,6 @@ struct ScreenLanes {
 }
 
 impl ScreenLanes {
-    /// The window data of clip positions `c` whose `inside` tests are
-    /// given, for a viewport of `size` and a camera whose near plane is at
-    /// `near`.
-    #[inline(always)]
-    fn new(c: &[Lanes; 4], inside: &[bool; LANES], size: (f32, f32), near: f32) -> Self {
-        let (w, h) = size;
-        // `window`, lane by lane.
-        let (mut inv_w, mut x, mut y) = ([0.0; LANES], [0.0; LANES], [0.0; LANES]);
-        for k in 0..LANES {
-            inv_w[k] = 1.0 / c[3][k];
-            x[k] = (c[0][k] * inv_w[k] + 1.0) * 0.5 * w;
-            y[k] = (1.0 - c[1][k] * inv_w[k]) * 0.5 * h;
-        }
-        let (mut fx, mut fy, snapped) = to_fixed_lanes(&x, &y);
-        let mut z = [0.0; LANES];
-        let mut needs_clip = [false; LANES];
-        for k in 0..LANES {
-            let keep = inside[k] && snapped[k];
-            needs_clip[k] = !keep;
-            fx[k] = if keep { fx[k] } else { 0 };
-            fy[k] = if keep { fy[k] } else { 0 };
-            z[k] = if keep {
-                DepthKey::vertex_depth(near, inv_w[k])
-            } else {
-                0.0
-            };
-            inv_w[k] = if keep { inv_w[k] } else { 0.0 };
-        }
-        ScreenLanes {
-            fx,
-            fy,
-            z,
-            inv_w,
-            needs_clip,
-        }
-    }
-
     /// Lane `k`.
     #[inline(always)]
     fn get(&self, k: usize) -> Screen {
@@ -258,7 +186,8 @@ impl ScreenLanes {
 /// The AVX2 form of [`batch`]. It takes the [`Avx2`](crate::simd::Avx2)
 /// token, which exists only where the CPU has AVX2: that is what makes the
 /// call of the `#[target_feature]` function inside sound. Each lane is the
-/// plain form's IEEE operations in its order (no fused multiply-adds).
+/// portable form's (glam's and `screen_of`'s) IEEE operations in their
+/// order (no fused multiply-adds).
 #[cfg(target_arch = "x86_64")]
 mod x86 {
     use super::{BatchLanes, Lanes, ScreenLanes, Transform, LANES};
@@ -401,7 +330,6 @@ mod x86 {
 
 #[cfg(test)]
 mod tests {
-    use super::super::setup::screen_of;
     use super::*;
     use crate::simd::{Build, Portable};
     use glam::{DMat3, DVec3, Quat};
@@ -417,8 +345,8 @@ mod tests {
         }
     }
 
-    /// Every lane function against glam and `screen_of` on one vertex at a
-    /// time: random transforms (rotated, scaled, sheared, translated) and
+    /// Both forms of `batch` against glam and `screen_of` on one vertex at
+    /// a time (the portable form runs those; the AVX2 form must match): random transforms (rotated, scaled, sheared, translated) and
     /// positions in front of, behind, beside and at the eye, including
     /// zero normals (the fallback) and non-finite positions.
     #[test]
