@@ -12,9 +12,7 @@
 
 use glam::{DAffine3, I64Vec2, Mat3, Mat4, Vec3, Vec4};
 
-use super::setup::screen_of;
-
-use super::setup::Screen;
+use super::setup::{screen_of, Screen};
 use crate::raster::clip::{Clipper, Vert};
 use crate::render::modes::{Mode, ObjectUniforms};
 use crate::shade::lanes::{F8, LANES, V3};
@@ -346,7 +344,8 @@ mod tests {
     }
 
     /// Both forms of `batch` against glam and `screen_of` on one vertex at
-    /// a time (the portable form runs those; the AVX2 form must match): random transforms (rotated, scaled, sheared, translated) and
+    /// a time (the portable form runs those; the AVX2 form must match):
+    /// random transforms (rotated, scaled, sheared, translated) and
     /// positions in front of, behind, beside and at the eye, including
     /// zero normals (the fallback) and non-finite positions.
     #[test]
@@ -377,18 +376,19 @@ mod tests {
                     rng.next(-6.0, 0.0) as f64,
                 ),
             );
-            // A right-handed perspective (OpenGL's depth range) from an eye
-            // on +z looking at the origin.
-            let (fov, far) = (rng.next(0.3, 2.0), 100.0);
-            let f = 1.0 / (fov / 2.0).tan();
-            let proj = Mat4::from_cols(
-                Vec4::new(f * h / w, 0.0, 0.0, 0.0),
-                Vec4::new(0.0, f, 0.0, 0.0),
-                Vec4::new(0.0, 0.0, (far + near) / (near - far), -1.0),
-                Vec4::new(0.0, 0.0, 2.0 * far * near / (near - far), 0.0),
-            );
-            let view = Mat4::from_translation(glam::Vec3::new(0.0, 0.0, -rng.next(0.0, 4.0)));
-            let mvp = proj * view * Mat4::from(model.as_affine3a());
+            // The renderer's camera and product (`ObjectUniforms::new`):
+            // an eye on +z looking down −z.
+            let eye = DVec3::new(0.0, 0.0, rng.next(0.0, 4.0) as f64);
+            let cam = crate::Camera {
+                eye,
+                target: eye - DVec3::Z,
+                fov_y_deg: rng.next(0.3, 2.0).to_degrees() as f64,
+                near: near as f64,
+                far: 100.0,
+                ..Default::default()
+            };
+            let view_proj = cam.projection((w / h) as f64) * cam.view();
+            let mvp = (view_proj * glam::DMat4::from(model)).as_mat4();
             let normal_matrix = model.matrix3.inverse().transpose().as_mat3();
             let clipper = Clipper::new(w as u32, h as u32, 100.0);
             let mut point = |k: usize| -> (Vec3, Vec3) {
@@ -414,11 +414,7 @@ mod tests {
                 (p, n)
             };
             let pts: Vec<(Vec3, Vec3)> = (0..LANES).map(&mut point).collect();
-            let lanes = |f: fn(&(Vec3, Vec3)) -> Vec3| -> [Lanes; 3] {
-                let v: Vec<Vec3> = pts.iter().map(f).collect();
-                [0, 1, 2].map(|r| std::array::from_fn(|k| v[k][r]))
-            };
-            let (p, n) = (lanes(|q| q.0), lanes(|q| q.1));
+            let (p, n) = lanes_of(&pts);
             let t = Transform {
                 model,
                 normal: normal_matrix,
@@ -434,6 +430,13 @@ mod tests {
                 check(&b, &t, &pts);
             }
         }
+    }
+
+    /// The positions and normals of eight vertices as lanes, by the
+    /// stage's own `soa`.
+    fn lanes_of(pts: &[(Vec3, Vec3)]) -> ([Lanes; 3], [Lanes; 3]) {
+        let (p, n): (Vec<Vec3>, Vec<Vec3>) = pts.iter().copied().unzip();
+        (soa(&p), soa(&n))
     }
 
     /// The same bits, or both NaN (whose payloads may differ with the
@@ -514,8 +517,7 @@ mod tests {
                     (Vec3::new(x - 1.0, 1.0 - x, 0.0), Vec3::Z)
                 })
                 .collect();
-            let p: [Lanes; 3] = [0, 1, 2].map(|r| std::array::from_fn(|k| pts[k].0[r]));
-            let n: [Lanes; 3] = [0, 1, 2].map(|r| std::array::from_fn(|k| pts[k].1[r]));
+            let (p, n) = lanes_of(&pts);
             for b in [
                 batch(Portable, &t, &p, Some(&n)),
                 batch(Build::detect(), &t, &p, Some(&n)),
