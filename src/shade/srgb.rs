@@ -159,6 +159,101 @@ impl Encoder {
         let entries = unsafe { gather(simd, self.packed, idx) };
         std::array::from_fn(|l| level(bits[l], entries[l]))
     }
+
+    /// Eight RGBA8 pixels (as little-endian `u32`s, alpha 255) from linear
+    /// colour lanes, [`encode_srgb8`] per channel; lanes set in `empty`
+    /// (all ones) are `background` instead. With AVX2 (which `simd`
+    /// proves), in vector registers throughout: the compiler's rendering of
+    /// the lane arrays narrowed each clamp's mask to bytes and back, and
+    /// rebuilt each channel from pieces (some 90 instructions a group, where
+    /// these take 40).
+    #[inline(always)]
+    pub(crate) fn pixels<S: Simd>(
+        self,
+        simd: S,
+        rgb: [F8; 3],
+        empty: [u32; LANES],
+        background: u32,
+    ) -> [u32; LANES] {
+        #[cfg(target_arch = "x86_64")]
+        if let Some(avx2) = simd.avx2() {
+            return x86::pixels(avx2, self.packed, rgb, empty, background);
+        }
+        let [r, g, b] = rgb.map(|c| self.encode_lanes(simd, c));
+        std::array::from_fn(|l| {
+            let px = r[l] | g[l] << 8 | b[l] << 16 | 0xff00_0000;
+            (px & !empty[l]) | (background & empty[l])
+        })
+    }
+}
+
+/// The AVX2 form of [`Encoder::pixels`]: the same clamp, bucket, level and
+/// packing, as vector instructions.
+#[cfg(target_arch = "x86_64")]
+mod x86 {
+    use super::{LOW, SHIFT};
+    use crate::shade::lanes::{F8, LANES};
+    use crate::simd::Avx2;
+    use std::arch::x86_64::*;
+
+    #[inline(always)]
+    pub(super) fn pixels(
+        _: Avx2,
+        packed: &[u32],
+        rgb: [F8; 3],
+        empty: [u32; LANES],
+        background: u32,
+    ) -> [u32; LANES] {
+        #[inline]
+        #[target_feature(enable = "avx2")]
+        unsafe fn pixels(
+            packed: &[u32],
+            rgb: [F8; 3],
+            empty: [u32; LANES],
+            background: u32,
+        ) -> [u32; LANES] {
+            let mut out = [0u32; LANES];
+            // SAFETY: aligned loads of `F8`s (32-byte aligned), unaligned
+            // loads and stores of eight u32s that exist; every gathered
+            // index is a clamped value's bucket, at most 1.0's, the table's
+            // last entry.
+            unsafe {
+                let (zero, one) = (_mm256_setzero_ps(), _mm256_set1_ps(1.0));
+                let low = _mm256_set1_epi32(LOW as i32);
+                let offsets = _mm256_set1_epi32(0xffff);
+                let ones = _mm256_set1_epi32(1);
+                let level = |c: &F8| {
+                    // max(c, 0) is `c > 0 ? c : 0` (NaN and -0 give +0),
+                    // min(c, 1) is `c < 1 ? c : 1`: `clamped_bits` exactly.
+                    let c = _mm256_load_ps(c.0.as_ptr());
+                    let bits = _mm256_castps_si256(_mm256_min_ps(_mm256_max_ps(c, zero), one));
+                    let idx = _mm256_srli_epi32::<{ SHIFT as i32 }>(bits);
+                    let entry = _mm256_i32gather_epi32::<4>(packed.as_ptr().cast(), idx);
+                    // level + (low ≥ offset) = level + 1 − (offset > low);
+                    // both are below 2¹⁶, so the signed comparison holds.
+                    let above = _mm256_cmpgt_epi32(
+                        _mm256_and_si256(entry, offsets),
+                        _mm256_and_si256(bits, low),
+                    );
+                    let base = _mm256_add_epi32(_mm256_srli_epi32::<16>(entry), ones);
+                    _mm256_add_epi32(base, above)
+                };
+                let (r, g, b) = (level(&rgb[0]), level(&rgb[1]), level(&rgb[2]));
+                let px = _mm256_or_si256(
+                    _mm256_or_si256(r, _mm256_slli_epi32::<8>(g)),
+                    _mm256_or_si256(_mm256_slli_epi32::<16>(b), _mm256_set1_epi32(-16777216)),
+                );
+                let empty = _mm256_loadu_si256(empty.as_ptr().cast());
+                let bg = _mm256_set1_epi32(background as i32);
+                let px =
+                    _mm256_or_si256(_mm256_andnot_si256(empty, px), _mm256_and_si256(empty, bg));
+                _mm256_storeu_si256(out.as_mut_ptr().cast(), px);
+            }
+            out
+        }
+        // SAFETY: the token proves AVX2; the table is the encoder's.
+        unsafe { pixels(packed, rgb, empty, background) }
+    }
 }
 
 #[cfg(test)]
@@ -238,6 +333,51 @@ mod tests {
             bits += 997;
         }
         check([f32::NAN, -1.0, -0.0, 0.0, 1.0, 2.0, f32::INFINITY, 0.5]);
+    }
+
+    #[test]
+    fn pixels_pack_each_lanes_levels_or_the_background() {
+        let e = encoder();
+        let background = u32::from_le_bytes([12, 34, 56, 78]);
+        let mut x = 0x2545_f491_4f6c_dd1du64;
+        let mut next = || {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            x
+        };
+        let specials = [f32::NAN, -1.0, -0.0, 0.0, 1.0, 2.0, f32::INFINITY];
+        for _ in 0..20_000 {
+            let rgb: [F8; 3] = std::array::from_fn(|_| {
+                F8(std::array::from_fn(|_| {
+                    let r = next();
+                    if r % 16 == 0 {
+                        specials[(r >> 8) as usize % specials.len()]
+                    } else {
+                        // Anywhere in [0, 1], and a little outside it.
+                        f32::from_bits((r >> 32) as u32 % 0x3f90_0000)
+                    }
+                }))
+            });
+            let mask = next() as u32;
+            let empty: [u32; LANES] =
+                std::array::from_fn(|l| if mask >> l & 1 == 1 { u32::MAX } else { 0 });
+            let want: [u32; LANES] = std::array::from_fn(|l| {
+                if empty[l] != 0 {
+                    background
+                } else {
+                    let [r, g, b] = rgb.map(|c| encode_srgb8(c.0[l]));
+                    u32::from_le_bytes([r, g, b, 255])
+                }
+            });
+            assert_eq!(e.pixels(Portable, rgb, empty, background), want);
+            // The widest the CPU has (AVX2's registers where it has it).
+            assert_eq!(
+                e.pixels(Build::detect(), rgb, empty, background),
+                want,
+                "{rgb:?} {empty:x?}"
+            );
+        }
     }
 
     #[test]

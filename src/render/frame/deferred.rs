@@ -2,17 +2,19 @@
 //! eight pixels at a time, then the fragment and the sRGB encoding; and
 //! the same operations for one pixel (forward shading).
 
+use std::mem::MaybeUninit;
+
 use glam::Vec3;
 
 use super::depth::{DepthKey, LANE_F32};
-use super::setup::{Tri, D};
+use super::setup::Tri;
 use super::{fill, Ctx, MIXED, NONE};
 use crate::raster::clip::MAX_VARYINGS;
 use crate::render::modes::{fragment_dyn, Mode, ObjectUniforms, Varyings};
 use crate::shade::equation::lobe;
 use crate::shade::lanes::{movemask, Mask, Real, F8, LANES, V3};
 use crate::shade::mirror::{add_clamped, mirror_lanes};
-use crate::simd::{builds, Simd};
+use crate::simd::{builds, Portable, Simd};
 
 builds! {
     /// [`shade_rows`] in the given build, a function apart from the
@@ -126,7 +128,9 @@ fn put(out: &mut [u8], px: [u32; LANES]) {
 /// [`AttrPlanes`] (the same bits as `shade_group`'s).
 #[inline(always)]
 pub(super) fn interpolate<M: Mode>(ctx: &Ctx, id: u32, tri: &Tri, x: i32, y: i32) -> Varyings {
-    let lanes = ctx.planes(id, tri).at(tri, x, y);
+    let lanes = ctx
+        .planes(Portable, id, tri, &mut MaybeUninit::uninit())
+        .at(tri, x, y);
     let mut var: Varyings = [0.0; MAX_VARYINGS];
     var[..M::NVAR].copy_from_slice(&lanes[..M::NVAR]);
     var
@@ -277,16 +281,15 @@ fn interpolate_group<M: Mode, const LOBE: u8, S: Simd>(
         let whole = bits == (1 << LANES) - 1;
         let tri = ctx.tri(id);
         // The varyings' planes along the row.
-        let planes = ctx.planes(id, tri);
-        let p = &*planes;
-        let row = p.row(sy - tri.y0);
+        let mut own = MaybeUninit::uninit();
+        let p = ctx.planes(simd, id, tri, &mut own);
+        let s = sy - tri.y0;
         let t = F8(LANE_F32.map(|l| (xf + l) + 0.5 - tri.x0));
-        let inv = (F8::splat(row[D]) + F8::splat(p.a[D]) * t).recip();
-        for (k, slot) in var.iter_mut().enumerate().take(M::NVAR) {
+        let lanes = p.lanes(simd, [s, s], t);
+        for (k, (slot, v)) in var.iter_mut().zip(lanes).enumerate().take(M::NVAR) {
             if skip_world && k < 3 {
                 continue;
             }
-            let v = (F8::splat(row[k]) + F8::splat(p.a[k]) * t) * inv;
             *slot = if whole { v } else { hit.select(simd, v, *slot) };
         }
         if ctx.faces {
@@ -338,15 +341,6 @@ fn finish_group<M: Mode, const LOBE: u8, S: Simd>(
         }
         c
     };
-    let e = ctx.srgb;
-    let (r, g2, b) = (
-        e.encode_lanes(simd, colour.x),
-        e.encode_lanes(simd, colour.y),
-        e.encode_lanes(simd, colour.z),
-    );
-    let empty = g.empty;
-    std::array::from_fn(|l| {
-        let px = r[l] | g2[l] << 8 | b[l] << 16 | 0xff00_0000;
-        (px & !empty[l]) | (background & empty[l])
-    })
+    ctx.srgb
+        .pixels(simd, [colour.x, colour.y, colour.z], g.empty, background)
 }

@@ -22,6 +22,8 @@ use setup::{
     face_normal, screen_of, AttrPlanes, Chunk, Placement, Screen, Stage, Tri, VertexPlan, CHUNK,
 };
 
+use std::mem::MaybeUninit;
+
 use glam::Vec3;
 
 use super::bands::{for_each_with, parallel, BAND_ROWS};
@@ -37,7 +39,7 @@ use crate::scene::Scene;
 use crate::shade::equation::lobe;
 use crate::shade::lanes::LANES;
 use crate::shade::{encode_srgb8, encoder, Encoder, Lighting};
-use crate::simd::{builds, prefetch, Build};
+use crate::simd::{builds, prefetch, Build, Simd};
 
 /// How many triangles of a bin ahead the band loops prefetch.
 const PREFETCH: usize = 8;
@@ -165,14 +167,22 @@ impl Ctx<'_> {
     }
 
     /// The varyings of triangle `id` as planes: those set up with it, or
-    /// for a small triangle, the same computed now.
+    /// for a small triangle, the same computed now into `own`. A plain
+    /// reference either way: through a `Cow`, the compiler tested which
+    /// one it held again at every lane it read.
     #[inline(always)]
-    fn planes(&self, id: u32, tri: &Tri) -> std::borrow::Cow<'_, AttrPlanes> {
-        use std::borrow::Cow;
+    fn planes<'s, S: Simd>(
+        &'s self,
+        simd: S,
+        id: u32,
+        tri: &Tri,
+        own: &'s mut MaybeUninit<AttrPlanes>,
+    ) -> &'s AttrPlanes {
         if tri.attr != NONE {
-            Cow::Borrowed(&self.chunks[self.chunk_of(id)].attrs[tri.attr as usize])
+            &self.chunks[self.chunk_of(id)].attrs[tri.attr as usize]
         } else {
-            Cow::Owned(AttrPlanes::new(
+            own.write(AttrPlanes::new_in(
+                simd,
                 tri,
                 tri.v.map(|i| &self.verts[i as usize].var),
             ))

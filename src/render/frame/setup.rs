@@ -16,9 +16,9 @@ use crate::render::occlusion::Z_SLACK;
 use crate::render::pool::Workers;
 use crate::render::Cull;
 use crate::scene::Scene;
-use crate::shade::lanes::LANES;
+use crate::shade::lanes::{Real, F8, LANES};
 use crate::shade::Lighting;
-use crate::simd::{builds, Build};
+use crate::simd::{builds, Build, Portable, Simd};
 
 /// Per-vertex window data, computed once per vertex.
 #[derive(Clone, Copy, Default)]
@@ -273,6 +273,22 @@ impl AttrPlanes {
     /// one division.
     #[inline(always)]
     pub(super) fn new(tri: &Tri, vars: [&Varyings; 3]) -> Self {
+        Self::new_in(Portable, tri, vars)
+    }
+
+    /// [`new`](Self::new) in the given build: with AVX2 (which `simd`
+    /// proves), each plane is built in one register and stored whole. The
+    /// shading computes small triangles' planes and reads them back at
+    /// once, and the compiler's rendering stored them in pieces, which a
+    /// whole read cannot take from the store queue (a stall per triangle:
+    /// an eighth of the shading's samples on the 1M sphere).
+    #[inline(always)]
+    pub(super) fn new_in<S: Simd>(simd: S, tri: &Tri, vars: [&Varyings; 3]) -> Self {
+        #[cfg(target_arch = "x86_64")]
+        if let Some(avx2) = simd.avx2() {
+            return x86::new(avx2, tri, vars);
+        }
+        let _ = simd;
         let (e, inv_w) = (&tri.planes, tri.inv_w);
         let area2 = e.area2();
         let k = 1.0 / (area2 as f32 * inv_w[0]);
@@ -310,6 +326,117 @@ impl AttrPlanes {
         let t = (x as f32 + 0.0) + 0.5 - tri.x0;
         let inv = 1.0 / (row[D] + self.a[D] * t);
         std::array::from_fn(|k| (row[k] + self.a[k] * t) * inv)
+    }
+
+    /// Every varying (not `D`) of a group's eight pixels: lanes 0–3 on the
+    /// row at `s[0]` and lanes 4–7 on the row at `s[1]`, each at `t[l]`,
+    /// by [`at`](Self::at)'s operations (so the same bits). With AVX2
+    /// (which `simd` proves) in registers: the rows as two eight-lane
+    /// products, each lane then spread by one shuffle; the compiler's own
+    /// rendering built the rows one scalar at a time and, where the planes
+    /// could be a temporary, reloaded them on both paths.
+    #[inline(always)]
+    pub(super) fn lanes<S: Simd>(&self, simd: S, s: [f32; 2], t: F8) -> [F8; MAX_VARYINGS] {
+        #[cfg(target_arch = "x86_64")]
+        if let Some(avx2) = simd.avx2() {
+            return x86::lanes(avx2, self, s, t);
+        }
+        let _ = simd;
+        let rows = s.map(|s| self.row(s));
+        let half = |k: usize| F8(std::array::from_fn(|l| rows[l / 4][k]));
+        let inv = (half(D) + F8::splat(self.a[D]) * t).recip();
+        std::array::from_fn(|k| (half(k) + F8::splat(self.a[k]) * t) * inv)
+    }
+}
+
+/// The AVX2 form of [`AttrPlanes::lanes`].
+#[cfg(target_arch = "x86_64")]
+mod x86 {
+    use super::{AttrPlanes, Tri, Varyings, D, MAX_VARYINGS};
+    use crate::shade::lanes::{F8, LANES};
+    use crate::simd::Avx2;
+    use std::arch::x86_64::*;
+
+    // A vertex's varyings fill lanes 0–5; lane 6 is 0 and lane 7 is `D`.
+    const _: () = assert!(MAX_VARYINGS == 6 && D == 7);
+
+    #[inline(always)]
+    pub(super) fn new(_: Avx2, tri: &Tri, vars: [&Varyings; 3]) -> AttrPlanes {
+        #[inline]
+        #[target_feature(enable = "avx2")]
+        unsafe fn new(tri: &Tri, vars: [&Varyings; 3]) -> AttrPlanes {
+            let (e, inv_w) = (&tri.planes, tri.inv_w);
+            let k = 1.0 / (e.area2() as f32 * inv_w[0]);
+            let mut out = AttrPlanes {
+                a: [0.0; LANES],
+                b: [0.0; LANES],
+                c: [0.0; LANES],
+            };
+            // SAFETY: unaligned loads of a vertex's six varyings (four and
+            // two), aligned stores into `out` (32-byte aligned).
+            unsafe {
+                let v = vars.map(|var| {
+                    let lo = _mm_loadu_ps(var.as_ptr());
+                    let hi = _mm_castpd_ps(_mm_load_sd(var.as_ptr().add(4).cast()));
+                    let hi = _mm_blend_ps::<0b1000>(hi, _mm_set1_ps(1.0));
+                    _mm256_set_m128(hi, lo)
+                });
+                // `new`'s sums, in its order.
+                let slope = |d: [f64; 3]| {
+                    let w: [f32; 3] = std::array::from_fn(|i| d[i] as f32 * (inv_w[i] * k));
+                    let p0 = _mm256_mul_ps(_mm256_set1_ps(w[0]), v[0]);
+                    let p1 = _mm256_mul_ps(_mm256_set1_ps(w[1]), v[1]);
+                    let p2 = _mm256_mul_ps(_mm256_set1_ps(w[2]), v[2]);
+                    _mm256_add_ps(_mm256_add_ps(p0, p1), p2)
+                };
+                _mm256_store_ps(out.a.as_mut_ptr(), slope(e.ex));
+                _mm256_store_ps(out.b.as_mut_ptr(), slope(e.ey));
+                _mm256_store_ps(out.c.as_mut_ptr(), v[0]);
+            }
+            out
+        }
+        // SAFETY: the token proves AVX2.
+        unsafe { new(tri, vars) }
+    }
+
+    #[inline(always)]
+    pub(super) fn lanes(_: Avx2, p: &AttrPlanes, s: [f32; 2], t: F8) -> [F8; MAX_VARYINGS] {
+        #[inline]
+        #[target_feature(enable = "avx2")]
+        unsafe fn lanes(p: &AttrPlanes, s: [f32; 2], t: F8) -> [F8; MAX_VARYINGS] {
+            let mut out = [F8([0.0; LANES]); MAX_VARYINGS];
+            // SAFETY: aligned loads of the planes' lanes and of `t`, and
+            // aligned stores into `out` (all 32-byte aligned types).
+            unsafe {
+                let (c, b) = (_mm256_load_ps(p.c.as_ptr()), _mm256_load_ps(p.b.as_ptr()));
+                // c + b·s per row: the same products and sums as `row`.
+                let r0 = _mm256_add_ps(c, _mm256_mul_ps(b, _mm256_set1_ps(s[0])));
+                let r1 = _mm256_add_ps(c, _mm256_mul_ps(b, _mm256_set1_ps(s[1])));
+                // Lanes 0–3 of both rows, and lanes 4–7: then lane k of
+                // each row is one in-lane shuffle away.
+                let lo = _mm256_permute2f128_ps::<0x20>(r0, r1);
+                let hi = _mm256_permute2f128_ps::<0x31>(r0, r1);
+                let row = |k: usize| {
+                    let v = if k < 4 { lo } else { hi };
+                    match k % 4 {
+                        0 => _mm256_permute_ps::<0x00>(v),
+                        1 => _mm256_permute_ps::<0x55>(v),
+                        2 => _mm256_permute_ps::<0xaa>(v),
+                        _ => _mm256_permute_ps::<0xff>(v),
+                    }
+                };
+                let t = _mm256_load_ps(t.0.as_ptr());
+                let slope = |k: usize| _mm256_mul_ps(_mm256_set1_ps(p.a[k]), t);
+                let inv = _mm256_div_ps(_mm256_set1_ps(1.0), _mm256_add_ps(row(D), slope(D)));
+                for (k, o) in out.iter_mut().enumerate() {
+                    let v = _mm256_mul_ps(_mm256_add_ps(row(k), slope(k)), inv);
+                    _mm256_store_ps(o.0.as_mut_ptr(), v);
+                }
+            }
+            out
+        }
+        // SAFETY: the token proves AVX2.
+        unsafe { lanes(p, s, t) }
     }
 }
 
