@@ -317,7 +317,7 @@ impl AttrPlanes {
     }
 
     /// Every lane at the centre of pixel `(x, y)` of triangle `tri`, over
-    /// `D` (so lane [`D`] is about 1): one pixel of `shade_group`'s
+    /// `D` (so lane [`D`] is about 1): one pixel of `interpolate_group`'s
     /// eight-lane operations, to the bit.
     #[inline(always)]
     pub(super) fn at(&self, tri: &Tri, x: i32, y: i32) -> [f32; LANES] {
@@ -796,5 +796,60 @@ mod tests {
             tested > 300 && pixels > 100_000,
             "{tested} triangles, {pixels} pixels"
         );
+    }
+
+    /// The planes built in the widest build the CPU has, and a group's
+    /// lanes from them in both row shapes, are [`AttrPlanes::new`]'s and
+    /// [`AttrPlanes::at`]'s bits, on random triangles and groups.
+    #[test]
+    fn planes_and_group_lanes_in_every_build_are_the_pixels_bits() {
+        use crate::simd::Build;
+        let (w, h) = (160u32, 120u32);
+        let mut rng = crate::test_rng::XorShift::new(0x9e37_79b9_7f4a_7c15);
+        let mut rnd = move || rng.unit_f64();
+        let mut chunk = Chunk::default();
+        let mut tested = 0;
+        for _ in 0..400 {
+            let verts: Vec<Vert> = (0..3)
+                .map(|_| {
+                    let cw = 0.3 + 4.0 * rnd() as f32;
+                    let (x, y, z) = (2.0 * rnd() - 1.0, 2.0 * rnd() - 1.0, rnd());
+                    let clip = glam::Vec4::new(x as f32 * cw, y as f32 * cw, z as f32 * cw, cw);
+                    Vert {
+                        clip,
+                        var: std::array::from_fn(|_| (4.0 * rnd() - 2.0) as f32),
+                    }
+                })
+                .collect();
+            let Some((_, tri)) = chunk.alone(&verts, (w, h), 0.3) else {
+                continue;
+            };
+            let vars = tri.v.map(|i| &verts[i as usize].var);
+            let p = AttrPlanes::new(tri, vars);
+            for build in [Build::Portable, Build::detect()] {
+                let q = AttrPlanes::new_in(build, tri, vars);
+                let bits = |p: &AttrPlanes| [p.a, p.b, p.c].map(|l| l.map(f32::to_bits));
+                assert_eq!(bits(&q), bits(&p));
+                for rows in [1, 2] {
+                    let cols = LANES / rows;
+                    let x0 = tri.bbox[0] - 2 + (rnd() * 6.0) as i32;
+                    let y = tri.bbox[1] - 1 + (rnd() * 4.0) as i32;
+                    let sy = [y, y + rows as i32 - 1].map(|y| y as f32 + 0.5 - tri.y0);
+                    let t = F8(std::array::from_fn(|l| {
+                        (x0 as f32 + (l % cols) as f32) + 0.5 - tri.x0
+                    }));
+                    let got = p.lanes(build, sy, t);
+                    for l in 0..LANES {
+                        let (x, y) = (x0 + (l % cols) as i32, y + (l / cols) as i32);
+                        let want = p.at(tri, x, y);
+                        for k in 0..MAX_VARYINGS {
+                            assert_eq!(got[k].0[l].to_bits(), want[k].to_bits(), "({x}, {y}) {k}");
+                        }
+                    }
+                }
+            }
+            tested += 1;
+        }
+        assert!(tested > 300, "{tested} triangles");
     }
 }
