@@ -33,8 +33,8 @@ builds! {
 /// two fragments they ran one after the other.
 const BATCH: usize = 8;
 
-/// The rows of a group: its eight pixels are four columns of two rows
-/// (one row of eight only for a band's odd last row). Each triangle a
+/// The rows of a group: its eight pixels are four columns of two rows.
+/// Each triangle a
 /// group shows is interpolated on all its lanes, and a square group shows
 /// fewer triangles than a long one: the hull of its pixel centres has
 /// about half the perimeter (8 pixels against 14) for edges to cross.
@@ -69,35 +69,34 @@ pub(super) fn shade_rows<M: Mode, const LOBE: u8, S: Simd>(
         if key.len() == GROUP_ROWS * w {
             let (out0, out1) = out.split_at_mut(4 * w);
             let (key0, key1) = key.split_at_mut(w);
-            strip::<M, LOBE, S, GROUP_ROWS>(
-                simd,
-                ctx,
-                [out0, out1],
-                [key0, key1],
-                y,
-                columns,
-                &mut shaded,
-            );
+            let (outs, keys) = ([out0, out1], [key0, key1]);
+            strip::<M, LOBE, S>(simd, ctx, outs, keys, y, columns, &mut shaded);
         } else {
-            strip::<M, LOBE, S, 1>(simd, ctx, [out], [key], y, columns, &mut shaded);
+            // A band's odd last row (one per frame of odd height): its
+            // groups' second row is clear, and its pixels go nowhere. A
+            // second shape of group instead would compile every shading
+            // loop twice over (twice the test build's time).
+            let (mut clear, mut nowhere) = (vec![DepthKey::CLEAR; w], vec![0u8; 4 * w]);
+            let (outs, keys) = ([out, &mut nowhere[..]], [key, &mut clear[..]]);
+            strip::<M, LOBE, S>(simd, ctx, outs, keys, y, columns, &mut shaded);
         }
     }
     shaded
 }
 
-/// [`shade_rows`] on `ROWS` rows (`outs`, `keys`) from row `y`: groups of
-/// `LANES / ROWS` columns of each row, lane `l` in row `l / columns`.
+/// [`shade_rows`] on two rows (`outs`, `keys`) from row `y`: groups of
+/// four columns of each row, lane `l` in row `l / 4`.
 #[inline(always)]
-fn strip<M: Mode, const LOBE: u8, S: Simd, const ROWS: usize>(
+fn strip<M: Mode, const LOBE: u8, S: Simd>(
     simd: S,
     ctx: &Ctx,
-    outs: [&mut [u8]; ROWS],
-    keys: [&mut [DepthKey]; ROWS],
+    outs: [&mut [u8]; GROUP_ROWS],
+    keys: [&mut [DepthKey]; GROUP_ROWS],
     y: i32,
     columns: [i32; 2],
     shaded: &mut usize,
 ) {
-    let cols = LANES / ROWS;
+    let cols = LANES / GROUP_ROWS;
     let w = ctx.width;
     let full = w / cols;
     // The full groups `first..last` are shaded, the others background.
@@ -115,12 +114,10 @@ fn strip<M: Mode, const LOBE: u8, S: Simd, const ROWS: usize>(
         let (k, rest) = k.split_at_mut(cols * full);
         (&mut k[cols * first..cols * last], rest)
     });
-    // A group's keys, row by row, each read once and left clear.
+    // A group's keys, row by row.
     let mut take = |k: &mut [DepthKey; LANES], g: usize| {
         for (r, (row, _)) in keys.iter_mut().enumerate() {
-            let src = &mut row[cols * g..cols * (g + 1)];
-            k[cols * r..cols * (r + 1)].copy_from_slice(src);
-            src.fill(DepthKey::CLEAR);
+            take_keys(&mut k[cols * r..], &mut row[cols * g..cols * (g + 1)]);
         }
     };
     let mut batch = [Interpolated::EMPTY; BATCH];
@@ -132,7 +129,7 @@ fn strip<M: Mode, const LOBE: u8, S: Simd, const ROWS: usize>(
             let mut k = [DepthKey::CLEAR; LANES];
             take(&mut k, g0 + i);
             let x = (cols * (first + g0 + i)) as i32;
-            interpolate_group::<M, LOBE, S, ROWS>(simd, ctx, k, x, y, shaded, slot);
+            interpolate_group::<M, LOBE, S>(simd, ctx, k, x, y, shaded, slot);
         }
         for (i, slot) in batch[..n].iter().enumerate() {
             let px = finish_group::<M, LOBE, S>(simd, ctx, slot);
@@ -146,17 +143,24 @@ fn strip<M: Mode, const LOBE: u8, S: Simd, const ROWS: usize>(
     if full * cols < w {
         let mut k = [DepthKey::CLEAR; LANES];
         for (r, (_, rest)) in keys.iter_mut().enumerate() {
-            k[cols * r..cols * r + rest.len()].copy_from_slice(rest);
-            rest.fill(DepthKey::CLEAR);
+            take_keys(&mut k[cols * r..], rest);
         }
         let mut g = Interpolated::EMPTY;
         let x = (cols * full) as i32;
-        interpolate_group::<M, LOBE, S, ROWS>(simd, ctx, k, x, y, shaded, &mut g);
+        interpolate_group::<M, LOBE, S>(simd, ctx, k, x, y, shaded, &mut g);
         let px = finish_group::<M, LOBE, S>(simd, ctx, &g);
         for (r, (_, rest)) in outs.iter_mut().enumerate() {
             put(rest, &px[cols * r..]);
         }
     }
+}
+
+/// Moves the keys of `src` to the start of `dst`, leaving `src` clear: each
+/// key is read once.
+#[inline(always)]
+fn take_keys(dst: &mut [DepthKey], src: &mut [DepthKey]) {
+    dst[..src.len()].copy_from_slice(src);
+    src.fill(DepthKey::CLEAR);
 }
 
 /// Writes pixels (little-endian `u32`s) as RGBA8 bytes, as many as `out`
@@ -262,15 +266,15 @@ impl Interpolated {
 }
 
 /// The varyings of a group from its depth keys, into `g`, adding the
-/// covered pixels to `shaded`: lanes `l` of `ROWS` rows from `(x0, y)`,
-/// at column `x0 + l % (LANES / ROWS)` of row `y + l / (LANES / ROWS)`.
+/// covered pixels to `shaded`: lane `l` at column `x0 + l % 4` of row
+/// `y + l / 4`.
 ///
 /// Interpolation runs once per distinct triangle of the group on all
 /// eight lanes (a run of eight mostly shows one to three triangles), with
 /// the lanes of other triangles masked off, using the very operations of
 /// [`interpolate`] so that forward and deferred shading give the same bits.
 #[inline(always)]
-fn interpolate_group<M: Mode, const LOBE: u8, S: Simd, const ROWS: usize>(
+fn interpolate_group<M: Mode, const LOBE: u8, S: Simd>(
     simd: S,
     ctx: &Ctx,
     keys: [DepthKey; LANES],
@@ -297,8 +301,8 @@ fn interpolate_group<M: Mode, const LOBE: u8, S: Simd, const ROWS: usize>(
     // Phong's frame time.
     let mut var = [F8::splat(0.0); MAX_VARYINGS];
     let mut face = [F8::splat(0.0); 3];
-    let cols = LANES / ROWS;
-    let (xf, sy) = (x0 as f32, [y, y + ROWS as i32 - 1].map(|y| y as f32 + 0.5));
+    let cols = LANES / GROUP_ROWS;
+    let (xf, sy) = (x0 as f32, [y, y + 1].map(|y| y as f32 + 0.5));
     let offsets: [f32; LANES] = std::array::from_fn(|l| (l % cols) as f32);
     // Without a specular lobe under directional lights the position is
     // not read: it stays 0.

@@ -728,6 +728,22 @@ mod tests {
     use super::*;
     use crate::raster::SUBPIXEL_ONE;
 
+    /// Three vertices anywhere in the view volume, at w from 0.3 to 4.3,
+    /// with varyings in [−2, 2].
+    fn random_vertices(rnd: &mut impl FnMut() -> f64) -> Vec<Vert> {
+        (0..3)
+            .map(|_| {
+                let cw = 0.3 + 4.0 * rnd() as f32;
+                let (x, y, z) = (2.0 * rnd() - 1.0, 2.0 * rnd() - 1.0, rnd());
+                let clip = glam::Vec4::new(x as f32 * cw, y as f32 * cw, z as f32 * cw, cw);
+                Vert {
+                    clip,
+                    var: std::array::from_fn(|_| (4.0 * rnd() - 2.0) as f32),
+                }
+            })
+            .collect()
+    }
+
     /// Varyings from the planes against perspective-correct interpolation
     /// computed independently in `f64` (screen-space barycentrics from
     /// areas, weighted by 1/w), on random triangles at every covered pixel;
@@ -740,17 +756,7 @@ mod tests {
         let mut chunk = Chunk::default();
         let (mut tested, mut pixels) = (0, 0);
         for _ in 0..400 {
-            let verts: Vec<Vert> = (0..3)
-                .map(|_| {
-                    let cw = 0.3 + 4.0 * rnd() as f32;
-                    let (x, y, z) = (2.0 * rnd() - 1.0, 2.0 * rnd() - 1.0, rnd());
-                    let clip = glam::Vec4::new(x as f32 * cw, y as f32 * cw, z as f32 * cw, cw);
-                    Vert {
-                        clip,
-                        var: std::array::from_fn(|_| (4.0 * rnd() - 2.0) as f32),
-                    }
-                })
-                .collect();
+            let verts = random_vertices(&mut rnd);
             let Some((screen, tri)) = chunk.alone(&verts, (w, h), 0.3) else {
                 continue;
             };
@@ -810,17 +816,7 @@ mod tests {
         let mut chunk = Chunk::default();
         let mut tested = 0;
         for _ in 0..400 {
-            let verts: Vec<Vert> = (0..3)
-                .map(|_| {
-                    let cw = 0.3 + 4.0 * rnd() as f32;
-                    let (x, y, z) = (2.0 * rnd() - 1.0, 2.0 * rnd() - 1.0, rnd());
-                    let clip = glam::Vec4::new(x as f32 * cw, y as f32 * cw, z as f32 * cw, cw);
-                    Vert {
-                        clip,
-                        var: std::array::from_fn(|_| (4.0 * rnd() - 2.0) as f32),
-                    }
-                })
-                .collect();
+            let verts = random_vertices(&mut rnd);
             let Some((_, tri)) = chunk.alone(&verts, (w, h), 0.3) else {
                 continue;
             };
