@@ -6,7 +6,7 @@ use std::mem::MaybeUninit;
 
 use glam::Vec3;
 
-use super::depth::{DepthKey, LANE_F32};
+use super::depth::DepthKey;
 use super::setup::Tri;
 use super::{fill, Ctx, MIXED, NONE};
 use crate::raster::clip::MAX_VARYINGS;
@@ -33,15 +33,31 @@ builds! {
 /// two fragments they ran one after the other.
 const BATCH: usize = 8;
 
-/// The pixels of a batch of groups.
-#[cfg(test)]
-pub(super) const BATCH_PIXELS: usize = BATCH * LANES;
+/// The rows of a group: its eight pixels are four columns of two rows.
+/// Each triangle a group shows is interpolated on all its lanes, and a
+/// square group shows fewer triangles than a long one: the hull of its
+/// pixel centres has about half the perimeter (8 pixels against 14) for
+/// edges to cross (on the bunny, 3.75 triangles a group against 5.0).
+const GROUP_ROWS: usize = 2;
 
-/// Deferred shading of a band's rows from its depth keys, eight pixels at
-/// a time (a short last group is padded with background), leaving every
-/// key read [`DepthKey::CLEAR`] for the next band. Groups wholly outside the
-/// inclusive `columns`, where no triangle of the band reaches, are
-/// background without reading their (clear) keys.
+/// The columns of a batch of groups.
+#[cfg(test)]
+pub(super) const BATCH_COLUMNS: usize = BATCH * LANES / GROUP_ROWS;
+
+/// Deferred shading of a band's rows from its depth keys, in groups of
+/// eight pixels (four columns of two rows; a short last group is padded
+/// with background), leaving every key read [`DepthKey::CLEAR`] for the
+/// next band. Groups wholly outside the inclusive `columns`, where no
+/// triangle of the band reaches, are background without reading their
+/// (clear) keys.
+///
+/// A band's odd last row (one per frame of odd height) takes the same
+/// groups, their second row clear keys whose pixels go nowhere. Each of
+/// [`interpolate_group`] and [`finish_group`] is called from one place:
+/// they are inlined, and every call is another copy of the whole fragment
+/// in each build, mode and lobe. (A second shape of group, with four
+/// calls of each, made the release binary 50 MB, against 36 now, and the
+/// test build took twice as long.)
 #[inline(always)]
 pub(super) fn shade_rows<M: Mode, const LOBE: u8, S: Simd>(
     simd: S,
@@ -53,79 +69,136 @@ pub(super) fn shade_rows<M: Mode, const LOBE: u8, S: Simd>(
 ) -> usize {
     let w = ctx.width;
     let mut shaded = 0;
-    let full = w / LANES;
-    // The full groups `first..last` are shaded, the others background.
-    let first = (columns[0] as usize / LANES).min(full);
-    let last = (columns[1] as usize / LANES + 1).clamp(first, full);
-    let mut batch = [Interpolated::EMPTY; BATCH];
-    for (r, (out_row, key_row)) in rows
-        .chunks_exact_mut(4 * w)
-        .zip(keys.chunks_exact_mut(w))
-        .enumerate()
-    {
-        let y = y0 + r as i32;
-        let (out_full, out_rest) = out_row.split_at_mut(4 * LANES * full);
-        let (key_full, key_rest) = key_row.split_at_mut(LANES * full);
-        let (out_before, out_mid) = out_full.split_at_mut(4 * LANES * first);
-        let (out_mid, out_after) = out_mid.split_at_mut(4 * LANES * (last - first));
-        fill(out_before, ctx.background);
-        fill(out_after, ctx.background);
-        let key_mid = &mut key_full[LANES * first..LANES * last];
-        let mut x = (LANES * first) as i32;
-        for (outs, groups) in out_mid
-            .chunks_mut(4 * LANES * BATCH)
-            .zip(key_mid.chunks_mut(LANES * BATCH))
-        {
-            let n = groups.len() / LANES;
-            for (i, (slot, group)) in batch
-                .iter_mut()
-                .zip(groups.chunks_exact_mut(LANES))
-                .enumerate()
-            {
-                // As an array, so that clearing it is one store (not a call
-                // to memset: the clear key is 0).
-                let Ok(group) = <&mut [DepthKey; LANES]>::try_from(group) else {
-                    unreachable!("chunks of LANES")
-                };
-                let k = *group;
-                *group = [DepthKey::CLEAR; LANES];
-                interpolate_group::<M, LOBE, S>(
-                    simd,
-                    ctx,
-                    k,
-                    x + (i * LANES) as i32,
-                    y,
-                    &mut shaded,
-                    slot,
-                );
-            }
-            for (slot, out) in batch[..n].iter().zip(outs.chunks_exact_mut(4 * LANES)) {
-                put(out, finish_group::<M, LOBE, S>(simd, ctx, slot));
-            }
-            x += (n * LANES) as i32;
-        }
-        if !key_rest.is_empty() {
-            let mut k = [DepthKey::CLEAR; LANES];
-            k[..key_rest.len()].copy_from_slice(key_rest);
-            key_rest.fill(DepthKey::CLEAR);
-            let px = shade_group::<M, LOBE, S>(simd, ctx, k, (LANES * full) as i32, y, &mut shaded);
-            put(out_rest, px);
-        }
+    let pairs = rows
+        .chunks_mut(GROUP_ROWS * 4 * w)
+        .zip(keys.chunks_mut(GROUP_ROWS * w));
+    for (r, (out, key)) in pairs.enumerate() {
+        let y = y0 + (GROUP_ROWS * r) as i32;
+        let (mut clear, mut nowhere);
+        let (outs, keys) = if key.len() == GROUP_ROWS * w {
+            let (out0, out1) = out.split_at_mut(4 * w);
+            let (key0, key1) = key.split_at_mut(w);
+            ([out0, out1], [key0, key1])
+        } else {
+            (clear, nowhere) = (vec![DepthKey::CLEAR; w], vec![0u8; 4 * w]);
+            ([out, &mut nowhere[..]], [key, &mut clear[..]])
+        };
+        strip::<M, LOBE, S>(simd, ctx, outs, keys, y, columns, &mut shaded);
     }
     shaded
 }
 
-/// Writes a group's pixels (little-endian `u32`s) as RGBA8 bytes, as many
-/// as `out` holds.
+/// [`shade_rows`] on two rows (`outs`, `keys`) from row `y`: groups of
+/// four columns of each row, lane `l` in row `l / 4`. A last group of
+/// fewer columns takes clear keys for the missing ones, and their pixels
+/// go nowhere: its keys and pixels take a branch of their own, but it is
+/// shaded by the same call as the others (see [`shade_rows`]).
 #[inline(always)]
-fn put(out: &mut [u8], px: [u32; LANES]) {
+fn strip<M: Mode, const LOBE: u8, S: Simd>(
+    simd: S,
+    ctx: &Ctx,
+    outs: [&mut [u8]; GROUP_ROWS],
+    keys: [&mut [DepthKey]; GROUP_ROWS],
+    y: i32,
+    columns: [i32; 2],
+    shaded: &mut usize,
+) {
+    const COLS: usize = LANES / GROUP_ROWS;
+    let w = ctx.width;
+    // `full` groups of four columns, and one short one if `w` is not a
+    // multiple of four.
+    let full = w / COLS;
+    let groups = w.div_ceil(COLS);
+    // The groups `first..last` are shaded, the others background.
+    let first = (columns[0] as usize / COLS).min(groups);
+    let last = (columns[1] as usize / COLS + 1).clamp(first, groups);
+    let (first_full, last_full) = (first.min(full), last.min(full));
+    let short = last > full;
+    let mut outs = outs.map(|o| {
+        let (o, rest) = o.split_at_mut(4 * COLS * full);
+        let (before, o) = o.split_at_mut(4 * COLS * first_full);
+        let (mid, after) = o.split_at_mut(4 * COLS * (last_full - first_full));
+        fill(before, ctx.background);
+        fill(after, ctx.background);
+        if !short {
+            fill(rest, ctx.background);
+        }
+        (mid, rest)
+    });
+    let mut keys = keys.map(|k| {
+        let (k, rest) = k.split_at_mut(COLS * full);
+        (&mut k[COLS * first_full..COLS * last_full], rest)
+    });
+    // Group `g` (counted from `first`)'s keys, row by row, each read once
+    // and left clear.
+    let mut take = |g: usize| {
+        if first + g == full {
+            return take_short(keys.each_mut().map(|(_, rest)| &mut **rest));
+        }
+        let mut k = [DepthKey::CLEAR; LANES];
+        for (r, (mid, _)) in keys.iter_mut().enumerate() {
+            let src = &mut mid[COLS * g..COLS * (g + 1)];
+            k[COLS * r..COLS * (r + 1)].copy_from_slice(src);
+            src.fill(DepthKey::CLEAR);
+        }
+        k
+    };
+    let mut batch = [Interpolated::EMPTY; BATCH];
+    let mut g0 = 0;
+    while g0 < last - first {
+        let n = BATCH.min(last - first - g0);
+        for (i, slot) in batch[..n].iter_mut().enumerate() {
+            let k = take(g0 + i);
+            let x = (COLS * (first + g0 + i)) as i32;
+            interpolate_group::<M, LOBE, S>(simd, ctx, k, x, y, shaded, slot);
+        }
+        for (i, slot) in batch[..n].iter().enumerate() {
+            let px = finish_group::<M, LOBE, S>(simd, ctx, slot);
+            let g = g0 + i;
+            if first + g == full {
+                put_short(outs.each_mut().map(|(_, rest)| &mut **rest), &px);
+                continue;
+            }
+            for (r, (mid, _)) in outs.iter_mut().enumerate() {
+                put(&mut mid[4 * COLS * g..4 * COLS * (g + 1)], &px[COLS * r..]);
+            }
+        }
+        g0 += n;
+    }
+}
+
+/// The keys of a row's short last group, in each row: the lanes of its
+/// missing columns clear. Out of line: it is one group a row at most.
+#[inline(never)]
+fn take_short(rests: [&mut [DepthKey]; GROUP_ROWS]) -> [DepthKey; LANES] {
+    let mut k = [DepthKey::CLEAR; LANES];
+    for (lanes, rest) in k.chunks_exact_mut(LANES / GROUP_ROWS).zip(rests) {
+        lanes[..rest.len()].copy_from_slice(rest);
+        rest.fill(DepthKey::CLEAR);
+    }
+    k
+}
+
+/// The pixels of a row's short last group, in each row, as far as it
+/// reaches.
+#[inline(never)]
+fn put_short(rests: [&mut [u8]; GROUP_ROWS], px: &[u32; LANES]) {
+    for (rest, px) in rests.into_iter().zip(px.chunks_exact(LANES / GROUP_ROWS)) {
+        put(rest, px);
+    }
+}
+
+/// Writes pixels (little-endian `u32`s) as RGBA8 bytes, as many as `out`
+/// holds.
+#[inline(always)]
+fn put(out: &mut [u8], px: &[u32]) {
     for (o, p) in out.chunks_exact_mut(4).zip(px) {
         o.copy_from_slice(&p.to_le_bytes());
     }
 }
 
 /// Perspective-correct varyings of one pixel of triangle `id`, from its
-/// [`AttrPlanes`] (the same bits as `shade_group`'s).
+/// [`AttrPlanes`] (the same bits as `interpolate_group`'s).
 #[inline(always)]
 pub(super) fn interpolate<M: Mode>(ctx: &Ctx, id: u32, tri: &Tri, x: i32, y: i32) -> Varyings {
     let lanes = ctx
@@ -192,23 +265,6 @@ fn with_mirror<M: Mode, R: Real>(
     add_clamped(c, mirror_lanes(m, o.eye_world, p, n, face))
 }
 
-/// Shades eight neighbouring pixels of a row from their depth keys into
-/// RGBA8 pixels (as little-endian `u32`s), adding the covered ones to
-/// `shaded`: [`interpolate_group`], then [`finish_group`].
-#[inline(always)]
-fn shade_group<M: Mode, const LOBE: u8, S: Simd>(
-    simd: S,
-    ctx: &Ctx,
-    keys: [DepthKey; LANES],
-    x0: i32,
-    y: i32,
-    shaded: &mut usize,
-) -> [u32; LANES] {
-    let mut g = Interpolated::EMPTY;
-    interpolate_group::<M, LOBE, S>(simd, ctx, keys, x0, y, shaded, &mut g);
-    finish_group::<M, LOBE, S>(simd, ctx, &g)
-}
-
 /// A group of eight pixels between its interpolation and its fragment.
 #[derive(Clone, Copy)]
 struct Interpolated {
@@ -234,8 +290,9 @@ impl Interpolated {
     };
 }
 
-/// The varyings of eight neighbouring pixels of a row from their depth
-/// keys, into `g`, adding the covered pixels to `shaded`.
+/// The varyings of a group from its depth keys, into `g`, adding the
+/// covered pixels to `shaded`: lane `l` at column `x0 + l % 4` of row
+/// `y + l / 4`.
 ///
 /// Interpolation runs once per distinct triangle of the group on all
 /// eight lanes (a run of eight mostly shows one to three triangles), with
@@ -269,7 +326,9 @@ fn interpolate_group<M: Mode, const LOBE: u8, S: Simd>(
     // Phong's frame time.
     let mut var = [F8::splat(0.0); MAX_VARYINGS];
     let mut face = [F8::splat(0.0); 3];
-    let (xf, sy) = (x0 as f32, y as f32 + 0.5);
+    let cols = LANES / GROUP_ROWS;
+    let (xf, sy) = (x0 as f32, [y, y + 1].map(|y| y as f32 + 0.5));
+    let offsets: [f32; LANES] = std::array::from_fn(|l| (l % cols) as f32);
     // Without a specular lobe under directional lights the position is
     // not read: it stays 0.
     let skip_world = LOBE == lobe::NONE && M::WORLD_FIRST && ctx.skip_world;
@@ -283,9 +342,8 @@ fn interpolate_group<M: Mode, const LOBE: u8, S: Simd>(
         // The varyings' planes along the row.
         let mut own = MaybeUninit::uninit();
         let p = ctx.planes(simd, id, tri, &mut own);
-        let s = sy - tri.y0;
-        let t = F8(LANE_F32.map(|l| (xf + l) + 0.5 - tri.x0));
-        let lanes = p.lanes(simd, [s, s], t);
+        let t = F8(offsets.map(|l| (xf + l) + 0.5 - tri.x0));
+        let lanes = p.lanes(simd, sy.map(|s| s - tri.y0), t);
         for (k, (slot, v)) in var.iter_mut().zip(lanes).enumerate().take(M::NVAR) {
             if skip_world && k < 3 {
                 continue;

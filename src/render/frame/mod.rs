@@ -909,7 +909,7 @@ mod tests {
             deferred_shading: false,
             ..crate::Skips::ALL
         };
-        let batch = super::deferred::BATCH_PIXELS as u32;
+        let batch = super::deferred::BATCH_COLUMNS as u32;
         for width in [
             1,
             7,
