@@ -40,9 +40,12 @@ const BATCH: usize = 8;
 /// edges to cross (on the bunny, 3.75 triangles a group against 5.0).
 const GROUP_ROWS: usize = 2;
 
+/// The columns of a group.
+const GROUP_COLUMNS: usize = LANES / GROUP_ROWS;
+
 /// The columns of a batch of groups.
 #[cfg(test)]
-pub(super) const BATCH_COLUMNS: usize = BATCH * LANES / GROUP_ROWS;
+pub(super) const BATCH_COLUMNS: usize = BATCH * GROUP_COLUMNS;
 
 /// Deferred shading of a band's rows from its depth keys, in groups of
 /// eight pixels (four columns of two rows; a short last group is padded
@@ -103,7 +106,7 @@ fn strip<M: Mode, const LOBE: u8, S: Simd>(
     columns: [i32; 2],
     shaded: &mut usize,
 ) {
-    const COLS: usize = LANES / GROUP_ROWS;
+    const COLS: usize = GROUP_COLUMNS;
     let w = ctx.width;
     // `full` groups of four columns, and one short one if `w` is not a
     // multiple of four.
@@ -172,7 +175,7 @@ fn strip<M: Mode, const LOBE: u8, S: Simd>(
 #[inline(never)]
 fn take_short(rests: [&mut [DepthKey]; GROUP_ROWS]) -> [DepthKey; LANES] {
     let mut k = [DepthKey::CLEAR; LANES];
-    for (lanes, rest) in k.chunks_exact_mut(LANES / GROUP_ROWS).zip(rests) {
+    for (lanes, rest) in k.chunks_exact_mut(GROUP_COLUMNS).zip(rests) {
         lanes[..rest.len()].copy_from_slice(rest);
         rest.fill(DepthKey::CLEAR);
     }
@@ -183,7 +186,7 @@ fn take_short(rests: [&mut [DepthKey]; GROUP_ROWS]) -> [DepthKey; LANES] {
 /// reaches.
 #[inline(never)]
 fn put_short(rests: [&mut [u8]; GROUP_ROWS], px: &[u32; LANES]) {
-    for (rest, px) in rests.into_iter().zip(px.chunks_exact(LANES / GROUP_ROWS)) {
+    for (rest, px) in rests.into_iter().zip(px.chunks_exact(GROUP_COLUMNS)) {
         put(rest, px);
     }
 }
@@ -326,7 +329,7 @@ fn interpolate_group<M: Mode, const LOBE: u8, S: Simd>(
     // Phong's frame time.
     let mut var = [F8::splat(0.0); MAX_VARYINGS];
     let mut face = [F8::splat(0.0); 3];
-    let cols = LANES / GROUP_ROWS;
+    let cols = GROUP_COLUMNS;
     let (xf, sy) = (x0 as f32, [y, y + 1].map(|y| y as f32 + 0.5));
     let offsets: [f32; LANES] = std::array::from_fn(|l| (l % cols) as f32);
     // Without a specular lobe under directional lights the position is
