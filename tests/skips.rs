@@ -4,7 +4,7 @@
 use glam::{DAffine3, DQuat, DVec3};
 use shadelab::geometry::{cube, icosphere, plane, torus, uv_sphere, Mesh};
 use shadelab::scene::file::SceneFile;
-use shadelab::{Light, Material, Object, RenderOptions, Renderer, Scene, Shading, Skips};
+use shadelab::{Cull, Light, Material, Object, RenderOptions, Renderer, Scene, Shading, Skips};
 
 const RASTER: [Shading; 5] = [
     Shading::Flat,
@@ -131,6 +131,26 @@ fn merged_scene() -> Scene {
     s
 }
 
+/// A unit sphere without its cap above y = 0.5 (an open mesh, so its back
+/// faces are kept), tipped towards the camera: its inside shows through
+/// the opening, and the rest of its back faces lie behind its front.
+fn open_bowl() -> Scene {
+    let one = uv_sphere(64, 32).unwrap();
+    let p = one.positions();
+    let t: Vec<[u32; 3]> = one
+        .triangles()
+        .iter()
+        .copied()
+        .filter(|f| f.iter().map(|&i| p[i as usize].y).sum::<f32>() < 1.5)
+        .collect();
+    let bowl = Mesh::new("open bowl", p.to_vec(), one.normals().to_vec(), t).unwrap();
+    Scene::with_object(Object::new(bowl).with_trs(
+        DVec3::ZERO,
+        DQuat::from_rotation_x(0.6),
+        DVec3::ONE,
+    ))
+}
+
 fn scenes() -> Vec<(&'static str, Scene)> {
     let mut v = vec![
         (
@@ -204,6 +224,7 @@ fn scenes() -> Vec<(&'static str, Scene)> {
     v.push(("facing quads 1e-4 apart, far/near 1e6", facing_quads()));
     v.push(("ten spheres by the far plane, far/near 1e6", far_spheres()));
     v.push(("ten spheres in one mesh, back to front", merged_scene()));
+    v.push(("open bowl, its inside in view", open_bowl()));
     v.push((
         "open plane",
         Scene::with_object(Object::new(plane().unwrap()).with_trs(
@@ -561,6 +582,65 @@ fn hidden_layers_of_one_mesh_cost_no_triangles() {
                 assert!(
                     stats.triangles_occluded * 2 > off.triangles_setup,
                     "{stats:?}"
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn back_faces_of_an_open_mesh_behind_its_front_are_not_rasterized() {
+    // With deferred shading, the bands draw an open mesh's back faces
+    // after its front faces, and skip those wholly behind them: the same image as without the band
+    // bound, in every build and on one thread or two, where the inside
+    // shows (culling back faces changes the image).
+    use shadelab::simd::Isa;
+    let scene = open_bowl();
+    let render = |mode, skips, cull, cap, threads| {
+        let mut r = Renderer::new();
+        let opts = RenderOptions {
+            skips,
+            threads,
+            cull,
+            ..RenderOptions::new(320, 240, mode)
+        };
+        let img = shadelab::simd::with_isa(cap, || r.render(&scene, &opts).unwrap());
+        (img.as_rgba().to_vec(), r.stats())
+    };
+    let no_bound = Skips {
+        occlusion: false,
+        ..Skips::ALL
+    };
+    for mode in [Shading::Flat, Shading::Gouraud, Shading::Phong] {
+        let (want, off) = render(mode, no_bound, Cull::None, Isa::Portable, 1);
+        assert_eq!(off.triangles_occluded, 0);
+        let (culled, _) = render(mode, Skips::ALL, Cull::Back, Isa::Portable, 1);
+        assert!(culled != want, "{mode}: no back face in view");
+        for (skips, cap, threads) in [
+            (Skips::ALL, Isa::Portable, 1),
+            (Skips::ALL, Isa::Avx2, 2),
+            (Skips::ALL, Isa::Avx512, 1),
+            (
+                Skips {
+                    deferred_shading: false,
+                    ..Skips::ALL
+                },
+                Isa::Avx2,
+                1,
+            ),
+            (no_bound, Isa::Avx2, 2),
+        ] {
+            let (img, stats) = render(mode, skips, Cull::None, cap, threads);
+            assert!(img == want, "{mode}, {skips:?}, {cap:?}, {threads} threads");
+            assert_eq!(stats.triangles_setup, off.triangles_setup);
+            if skips.occlusion && skips.deferred_shading {
+                // (Forward shading draws every triangle in one pass.)
+                // About half the set-up triangles face away, and more
+                // than half of those lie behind the front (720 of 2674
+                // set up are skipped).
+                assert!(
+                    stats.triangles_occluded * 5 > stats.triangles_setup,
+                    "{mode}, {skips:?}: {stats:?}"
                 );
             }
         }

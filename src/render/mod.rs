@@ -119,7 +119,9 @@ pub struct Skips {
     pub empty_bands: bool,
     /// Draw the nearest object first (of a mesh of several setup chunks,
     /// its nearest chunks) and skip, band by band, triangles that lie
-    /// wholly behind what it drew.
+    /// wholly behind what it drew; with deferred shading, also the kept
+    /// back faces (of open meshes) that lie wholly behind every front
+    /// face, which the bands draw last.
     pub occlusion: bool,
     /// Skip all vertex and triangle work of objects whose bounding sphere,
     /// and of setup chunks (runs of 4096 triangles of a mesh) whose box,

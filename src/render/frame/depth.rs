@@ -210,7 +210,8 @@ pub(super) fn depth_band_body(
     debug_assert!(keys.iter().all(|&k| k == DepthKey::CLEAR));
     let (y0, y1) = (y_start as i32, (y_start + nrows) as i32 - 1);
     for &ci in ctx.order {
-        for (t, tri) in ctx.binned(ci, b) {
+        // Their back faces too: the bands skip these chunks whole.
+        for (t, tri) in ctx.binned(ci, b).chain(ctx.binned_back(ci, b)) {
             raster_keys(tri, t, y0, y1, w, keys);
         }
     }
@@ -218,6 +219,55 @@ pub(super) fn depth_band_body(
     for (r, cells) in (0..nrows).step_by(CELL).zip(far.chunks_exact_mut(cols)) {
         block_far(&keys[r * w..], (nrows - r).min(CELL), w, cells);
     }
+}
+
+builds! {
+    /// The kept back faces ([`Chunk::back`](super::setup::Chunk)) of band
+    /// `b` into its keys (padded by eight), after
+    /// every front face, skipping the chunks `predrawn` (where `predrawn`
+    /// is set) and, with [`Skips::occlusion`](super::Skips), the back faces
+    /// wholly behind the keys by their blocks' farthest depths (into
+    /// `far`): most of a mesh's back faces lie behind its front. Returns
+    /// how many it skipped. Out of line: inlined, the band loops' own
+    /// copy of the rasterization took more instructions per row.
+    pub(super) fn back_faces [] [] (_simd)
+    #[inline(never)]
+    (ctx: &Ctx, b: usize, keys: &mut [DepthKey], far: &mut [f32], predrawn: bool) -> usize {
+        let w = ctx.width;
+        let y_start = b * BAND_ROWS;
+        let nrows = BAND_ROWS.min(ctx.height - y_start);
+        let (y0, y1) = (y_start as i32, (y_start + nrows) as i32 - 1);
+        let bounded = ctx.skips.occlusion;
+        if bounded {
+            block_far(keys, nrows, w, far);
+        }
+        let mut skipped = 0;
+        for &ci in ctx.order {
+            if predrawn && ctx.predrawn[ci] {
+                continue;
+            }
+            for (t, tri) in ctx.binned_back(ci, b) {
+                if bounded && hidden(far, tri) {
+                    skipped += 1;
+                    continue;
+                }
+                raster_keys(tri, t, y0, y1, w, keys);
+            }
+        }
+        skipped
+    }
+}
+
+/// Whether every pixel triangle `tri` could cover is already nearer, by
+/// the farthest depths `far` of the band's blocks of
+/// [`OCCLUSION_BLOCK`] columns, than any of its pixels can be.
+#[inline(always)]
+pub(super) fn hidden(far: &[f32], tri: &Tri) -> bool {
+    let (b0, b1) = (
+        tri.bbox[0] as usize / OCCLUSION_BLOCK,
+        tri.bbox[2] as usize / OCCLUSION_BLOCK,
+    );
+    far[b0..=b1].iter().all(|&f| f > tri.near)
 }
 
 /// Depth keys of a triangle of at most four columns in rows `y0..=y1` of a

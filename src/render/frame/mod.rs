@@ -17,7 +17,7 @@ mod setup;
 mod vertex;
 
 use deferred::{shade_band_rows, shade_one};
-use depth::{block_far, depth_band, key, raster_keys, DepthKey};
+use depth::{back_faces, block_far, depth_band, hidden, key, raster_keys, DepthKey};
 use setup::{
     face_normal, screen_of, AttrPlanes, Chunk, Placement, Screen, Stage, Tri, VertexPlan, CHUNK,
 };
@@ -35,6 +35,7 @@ use super::occlusion::{
 use super::pool::Workers;
 use super::RenderOptions;
 use crate::raster::clip::{ClipResult, Clipper, Vert};
+use crate::render::Cull;
 use crate::scene::Scene;
 use crate::shade::equation::lobe;
 use crate::shade::lanes::LANES;
@@ -99,8 +100,9 @@ pub struct FrameStats {
     /// not counting those of hidden objects.
     pub chunks_hidden: usize,
     /// Triangles skipped in the bands, wholly behind what the front chunks
-    /// drew there ([`Skips::occlusion`](super::Skips::occlusion)), once per
-    /// band they reach.
+    /// drew there, or kept back faces wholly behind every front face
+    /// ([`Skips::occlusion`](super::Skips::occlusion)), once per band they
+    /// reach.
     pub triangles_occluded: usize,
 }
 
@@ -159,9 +161,21 @@ impl Ctx<'_> {
     /// reads without the prefetch.
     #[inline(always)]
     fn binned(&self, ci: usize, b: usize) -> Binned<'_> {
+        self.binned_in(&self.chunks[ci].bins[b])
+    }
+
+    /// The kept back faces of chunk `ci` binned to band `b`
+    /// ([`Chunk::back`]), likewise.
+    #[inline(always)]
+    fn binned_back(&self, ci: usize, b: usize) -> Binned<'_> {
+        self.binned_in(&self.chunks[ci].back[b])
+    }
+
+    #[inline(always)]
+    fn binned_in<'s>(&'s self, bin: &'s [u32]) -> Binned<'s> {
         Binned {
             ctx: self,
-            bin: &self.chunks[ci].bins[b],
+            bin,
             next: 0,
         }
     }
@@ -301,6 +315,9 @@ pub(crate) fn draw<M: Mode>(
         near: cam.near as f32,
         build,
         faces,
+        // Deferred, the bands draw kept back faces after the front ones
+        // (forward shading draws every triangle in one pass).
+        backs_last: opts.skips.deferred_shading,
     };
     let make = || Scratch {
         keys: vec![DepthKey::CLEAR; BAND_ROWS * width as usize + LANES],
@@ -526,6 +543,7 @@ pub(crate) fn draw<M: Mode>(
                 object: oi,
                 mirrored: u.mirrored,
                 cull: u.cull(),
+                backs_last: stage.backs_last && u.cull() == Cull::None,
                 size: (width, height),
             };
             buf.chunks[last].push(&at, s, sub, face, &buf.verts);
@@ -614,7 +632,10 @@ pub(crate) fn draw<M: Mode>(
         // The busiest bands first (by binned triangles), so that no thread
         // is left with a heavy band at the end. Bands own their pixels:
         // the order does not change the image.
-        let load = |b: usize| -> usize { buf.chunks.iter().map(|c| c.bins[b].len()).sum() };
+        let load = |b: usize| -> usize {
+            let c = buf.chunks.iter();
+            c.map(|c| c.bins[b].len() + c.back[b].len()).sum()
+        };
         let loads: Vec<usize> = (0..work.len()).map(load).collect();
         work.sort_by_key(|(b, _)| std::cmp::Reverse(loads[*b]));
     }
@@ -723,17 +744,9 @@ fn band_body<M: Mode, const LOBE: u8>(
             continue;
         }
         for (t, tri) in ctx.binned(ci, b) {
-            if bounded {
-                // Hidden if every pixel it could cover is already nearer
-                // than any of its pixels can be.
-                let (b0, b1) = (
-                    tri.bbox[0] as usize / OCCLUSION_BLOCK,
-                    tri.bbox[2] as usize / OCCLUSION_BLOCK,
-                );
-                if s.far[b0..=b1].iter().all(|&f| f > tri.near) {
-                    s.occluded += 1;
-                    continue;
-                }
+            if bounded && hidden(&s.far[..blocks], tri) {
+                s.occluded += 1;
+                continue;
             }
             if deferred {
                 raster_keys(tri, t, y0, y1, w, keys);
@@ -769,6 +782,10 @@ fn band_body<M: Mode, const LOBE: u8>(
             keys.fill(DepthKey::CLEAR);
         }
         return forward_shaded;
+    }
+    if ctx.chunks.iter().any(|c| !c.back[b].is_empty()) {
+        let far = &mut s.far[..blocks];
+        s.occluded += back_faces(ctx.build, ctx, b, keys, far, predrawn);
     }
     let keys = &mut keys[..nrows * w];
     shade_band_rows::<M, LOBE>(ctx.build, ctx, keys, rows, y0, columns)

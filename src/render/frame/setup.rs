@@ -81,7 +81,14 @@ pub(super) struct Chunk {
     /// The varyings of the larger triangles as [`AttrPlanes`].
     pub(super) attrs: Vec<AttrPlanes>,
     pub(super) faces: Vec<Vec3>,
+    /// Per band, the ids of its triangles: those facing the camera, or all
+    /// where back faces are culled.
     pub(super) bins: Vec<Vec<u32>>,
+    /// Per band, the ids of its back faces where they are kept (open
+    /// meshes). The bands draw them after every front face, so that the
+    /// occlusion test rejects those behind the front ones (most of them);
+    /// the keys make the order free.
+    pub(super) back: Vec<Vec<u32>>,
     /// Per band, the pixel columns its binned triangles' boxes span,
     /// `[x0, x1]` (empty, `x0 > x1`, without triangles).
     pub(super) columns: Vec<[i32; 2]>,
@@ -95,10 +102,12 @@ impl Chunk {
         self.attrs.clear();
         self.faces.clear();
         self.to_clip.clear();
-        self.bins.resize_with(bands, Vec::new);
-        self.bins.truncate(bands);
-        for b in &mut self.bins {
-            b.clear();
+        for bins in [&mut self.bins, &mut self.back] {
+            bins.resize_with(bands, Vec::new);
+            bins.truncate(bands);
+            for b in bins.iter_mut() {
+                b.clear();
+            }
         }
         self.columns.clear();
         self.columns.resize(bands, [i32::MAX, i32::MIN]);
@@ -125,6 +134,7 @@ impl Chunk {
             object: 0,
             mirrored: false,
             cull: Cull::None,
+            backs_last: false,
             size,
         };
         self.reset(size.1.div_ceil(BAND_ROWS as u32) as usize);
@@ -147,6 +157,7 @@ impl Chunk {
             object,
             mirrored,
             cull,
+            backs_last,
             size,
         } = *at;
         let s = screen;
@@ -219,10 +230,12 @@ impl Chunk {
             tri.bbox[1] as usize / BAND_ROWS,
             tri.bbox[3] as usize / BAND_ROWS,
         );
-        for (bin, cols) in self.bins[b0..=b1]
-            .iter_mut()
-            .zip(&mut self.columns[b0..=b1])
-        {
+        let bins = if backs_last && !front {
+            &mut self.back
+        } else {
+            &mut self.bins
+        };
+        for (bin, cols) in bins[b0..=b1].iter_mut().zip(&mut self.columns[b0..=b1]) {
             bin.push(id);
             *cols = [cols[0].min(bx0), cols[1].max(bx1)];
         }
@@ -448,6 +461,9 @@ pub(super) struct Placement {
     pub(super) object: u32,
     pub(super) mirrored: bool,
     pub(super) cull: Cull,
+    /// Bin kept back faces apart, into [`Chunk::back`] (where the bands
+    /// draw them last: with deferred shading).
+    pub(super) backs_last: bool,
     /// Viewport size.
     pub(super) size: (u32, u32),
 }
@@ -527,6 +543,8 @@ pub(super) struct Stage<'a> {
     pub(super) build: Build,
     /// Whether triangles keep their geometric normals ([`Ctx::faces`](super::Ctx)).
     pub(super) faces: bool,
+    /// [`Placement::backs_last`] for the objects that keep back faces.
+    pub(super) backs_last: bool,
 }
 
 /// Vertices per slice of the vertex stage; an object's slices start at
@@ -662,6 +680,7 @@ impl Stage<'_> {
                     object: oi as u32,
                     mirrored: u.mirrored,
                     cull: u.cull(),
+                    backs_last: self.backs_last && u.cull() == Cull::None,
                     size: self.size,
                 };
                 let tris = &o.mesh.triangles()[first..first + count];
@@ -706,11 +725,26 @@ builds! {
 
 #[inline(always)]
 fn triangles_body<M: Mode>(job: &SetupJob, chunk: &mut Chunk) {
+    // A constant where back faces are culled (every closed mesh): binning
+    // them apart cost those a few instructions per triangle.
+    if job.at.backs_last {
+        triangles_of::<M, true>(job, chunk);
+    } else {
+        triangles_of::<M, false>(job, chunk);
+    }
+}
+
+#[inline(always)]
+fn triangles_of<M: Mode, const BACKS_LAST: bool>(job: &SetupJob, chunk: &mut Chunk) {
+    let at = Placement {
+        backs_last: BACKS_LAST,
+        ..job.at
+    };
     for (k, t) in job.tris.iter().enumerate() {
         let v = t.map(|i| i + job.base);
         let s = v.map(|i| job.screen[i as usize]);
         if s.iter().any(|q| q.needs_clip) {
-            chunk.to_clip.push((job.at.object, (job.first + k) as u32));
+            chunk.to_clip.push((at.object, (job.first + k) as u32));
             continue;
         }
         let face = if job.faces {
@@ -719,7 +753,7 @@ fn triangles_body<M: Mode>(job: &SetupJob, chunk: &mut Chunk) {
         } else {
             0
         };
-        chunk.push(&job.at, s, v, face, job.verts);
+        chunk.push(&at, s, v, face, job.verts);
     }
 }
 
