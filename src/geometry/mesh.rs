@@ -98,6 +98,9 @@ pub struct Mesh {
     name: String,
     positions: Vec<Vec3>,
     normals: Vec<Vec3>,
+    /// Every index is below `positions.len()`: `new` checks it, nothing
+    /// changes either after, and the renderer's setup reads vertices by
+    /// these indices unchecked.
     triangles: Vec<[u32; 3]>,
     surface: Option<Surface>,
     /// Bounding sphere (centre, radius) of the positions.

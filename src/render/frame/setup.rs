@@ -688,6 +688,8 @@ impl Stage<'_> {
                     at,
                     base,
                     first,
+                    vertices: o.mesh.clusters()[first / CHUNK].vertices,
+                    mesh_vertices: o.mesh.positions().len(),
                     tris,
                     verts,
                     screen,
@@ -707,6 +709,10 @@ pub(super) struct SetupJob<'a> {
     base: u32,
     /// Index of the chunk's first triangle in the mesh.
     first: usize,
+    /// The range of mesh vertices its triangles use, `[first, end)`.
+    vertices: [u32; 2],
+    /// The mesh's vertex count.
+    mesh_vertices: usize,
     tris: &'a [[u32; 3]],
     verts: &'a [Vert],
     screen: &'a [Screen],
@@ -725,36 +731,88 @@ builds! {
 
 #[inline(always)]
 fn triangles_body<M: Mode>(job: &SetupJob, chunk: &mut Chunk) {
-    // A constant where back faces are culled (every closed mesh): binning
-    // them apart cost those a few instructions per triangle.
-    if job.at.backs_last {
-        triangles_of::<M, true>(job, chunk);
+    if job.at.cull != Cull::Back {
+        for (k, t) in job.tris.iter().enumerate() {
+            let v = t.map(|i| i + job.base);
+            let s = v.map(|i| job.screen[i as usize]);
+            if s.iter().any(|q| q.needs_clip) {
+                chunk.to_clip.push((job.at.object, (job.first + k) as u32));
+                continue;
+            }
+            set_up(job, chunk, &job.at, s, v);
+        }
+        return;
+    }
+    // Culling back faces, first the cheap tests alone, on the fixed
+    // positions: about half the triangles fail them, and in the loop of
+    // the whole setup each paid for loading and spilling all of its
+    // vertices' window data first.
+    const _: () = assert!(CHUNK <= 1 << 16);
+    let mut kept = [0u16; CHUNK];
+    let mut n = 0;
+    let mirrored = job.mirrored;
+    // Whether a vertex of the chunk needs clipping (rare): where none
+    // does, no triangle is tested for it.
+    let [a, b] = job.vertices.map(|i| (i + job.base) as usize);
+    if job.screen[a..b].iter().any(|q| q.needs_clip) {
+        for (k, t) in job.tris.iter().enumerate() {
+            let s = t.map(|i| &job.screen[(i + job.base) as usize]);
+            if s.iter().any(|q| q.needs_clip) {
+                chunk.to_clip.push((job.at.object, (job.first + k) as u32));
+                continue;
+            }
+            kept[n] = k as u16;
+            n += facing(s.map(|q| q.fixed), mirrored) as usize;
+        }
     } else {
-        triangles_of::<M, false>(job, chunk);
+        // The object's own window data, which its mesh indexes.
+        let own = &job.screen[job.base as usize..][..job.mesh_vertices];
+        assert!(job.tris.len() <= CHUNK);
+        for (k, t) in job.tris.iter().enumerate() {
+            // SAFETY: a `Mesh` holds only indices below its vertex count
+            // (`Mesh::new` checks them, and nothing changes them after),
+            // which is `own.len()`.
+            let p = t.map(|i| unsafe { own.get_unchecked(i as usize) }.fixed);
+            // SAFETY: `n ≤ k < tris.len() ≤ CHUNK`, asserted above.
+            unsafe { *kept.get_unchecked_mut(n) = k as u16 };
+            n += facing(p, mirrored) as usize;
+        }
+    }
+    // The kept ones need no test again: with no culling, `push` takes the
+    // same triangles (its second test, by the winding, is this one) and
+    // bins them alike.
+    let at = Placement {
+        cull: Cull::None,
+        backs_last: false,
+        ..job.at
+    };
+    for &k in &kept[..n] {
+        let v = job.tris[k as usize].map(|i| i + job.base);
+        let s = v.map(|i| job.screen[i as usize]);
+        set_up(job, chunk, &at, s, v);
     }
 }
 
+/// `Chunk::push`'s culling test on a triangle's fixed positions `p`:
+/// kept unless clockwise on screen (a back face; a front face if
+/// `mirrored`).
 #[inline(always)]
-fn triangles_of<M: Mode, const BACKS_LAST: bool>(job: &SetupJob, chunk: &mut Chunk) {
-    let at = Placement {
-        backs_last: BACKS_LAST,
-        ..job.at
+fn facing(p: [I64Vec2; 3], mirrored: bool) -> bool {
+    let cross = (p[1] - p[0]).perp_dot(p[2] - p[0]);
+    (cross > 0) == mirrored
+}
+
+/// Sets up and bins one triangle that needs no clipping (with its
+/// geometric normal where the frame keeps them).
+#[inline(always)]
+fn set_up(job: &SetupJob, chunk: &mut Chunk, at: &Placement, s: [Screen; 3], v: [u32; 3]) {
+    let face = if job.faces {
+        chunk.faces.push(face_normal(job.verts, v, job.mirrored));
+        chunk.faces.len() as u32 - 1
+    } else {
+        0
     };
-    for (k, t) in job.tris.iter().enumerate() {
-        let v = t.map(|i| i + job.base);
-        let s = v.map(|i| job.screen[i as usize]);
-        if s.iter().any(|q| q.needs_clip) {
-            chunk.to_clip.push((at.object, (job.first + k) as u32));
-            continue;
-        }
-        let face = if job.faces {
-            chunk.faces.push(face_normal(job.verts, v, job.mirrored));
-            chunk.faces.len() as u32 - 1
-        } else {
-            0
-        };
-        chunk.push(&at, s, v, face, job.verts);
-    }
+    chunk.push(at, s, v, face, job.verts);
 }
 
 #[cfg(test)]
