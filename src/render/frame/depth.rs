@@ -203,12 +203,10 @@ pub(super) fn depth_band_body(
     far: &mut [f32],
 ) {
     let w = ctx.width;
-    let y_start = b * BAND_ROWS;
-    let nrows = BAND_ROWS.min(ctx.height - y_start);
+    let (nrows, y0, y1) = rows_of(ctx, b);
     let keys = &mut keys[..nrows * w + LANES];
     // The frame left them clear (see `FrameBuffers::drawn_clear`).
     debug_assert!(keys.iter().all(|&k| k == DepthKey::CLEAR));
-    let (y0, y1) = (y_start as i32, (y_start + nrows) as i32 - 1);
     for &ci in ctx.order {
         // Their back faces too: the bands skip these chunks whole.
         for (t, tri) in ctx.binned(ci, b).chain(ctx.binned_back(ci, b)) {
@@ -234,9 +232,7 @@ builds! {
     #[inline(never)]
     (ctx: &Ctx, b: usize, keys: &mut [DepthKey], far: &mut [f32], predrawn: bool) -> usize {
         let w = ctx.width;
-        let y_start = b * BAND_ROWS;
-        let nrows = BAND_ROWS.min(ctx.height - y_start);
-        let (y0, y1) = (y_start as i32, (y_start + nrows) as i32 - 1);
+        let (nrows, y0, y1) = rows_of(ctx, b);
         let bounded = ctx.skips.occlusion;
         if bounded {
             block_far(keys, nrows, w, far);
@@ -256,6 +252,14 @@ builds! {
         }
         skipped
     }
+}
+
+/// Band `b`'s row count, and its first and last rows.
+#[inline(always)]
+fn rows_of(ctx: &Ctx, b: usize) -> (usize, i32, i32) {
+    let y_start = b * BAND_ROWS;
+    let nrows = BAND_ROWS.min(ctx.height - y_start);
+    (nrows, y_start as i32, (y_start + nrows) as i32 - 1)
 }
 
 /// Whether every pixel triangle `tri` could cover is already nearer, by

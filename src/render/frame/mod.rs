@@ -18,9 +18,7 @@ mod vertex;
 
 use deferred::{shade_band_rows, shade_one};
 use depth::{back_faces, block_far, depth_band, hidden, key, raster_keys, DepthKey};
-use setup::{
-    face_normal, screen_of, AttrPlanes, Chunk, Placement, Screen, Stage, Tri, VertexPlan, CHUNK,
-};
+use setup::{face_normal, screen_of, AttrPlanes, Chunk, Screen, Stage, Tri, VertexPlan, CHUNK};
 
 use std::mem::MaybeUninit;
 
@@ -35,7 +33,6 @@ use super::occlusion::{
 use super::pool::Workers;
 use super::RenderOptions;
 use crate::raster::clip::{ClipResult, Clipper, Vert};
-use crate::render::Cull;
 use crate::scene::Scene;
 use crate::shade::equation::lobe;
 use crate::shade::lanes::LANES;
@@ -538,14 +535,7 @@ pub(crate) fn draw<M: Mode>(
             if s.iter().any(|q| q.needs_clip) {
                 continue;
             }
-            let at = Placement {
-                base: clip_base,
-                object: oi,
-                mirrored: u.mirrored,
-                cull: u.cull(),
-                backs_last: stage.backs_last && u.cull() == Cull::None,
-                size: (width, height),
-            };
+            let at = stage.placement(clip_base, oi as usize, u);
             buf.chunks[last].push(&at, s, sub, face, &buf.verts);
         }
     }

@@ -161,13 +161,9 @@ impl Chunk {
             size,
         } = *at;
         let s = screen;
-        if cull == Cull::Back {
-            // Cull before the setup: with y down, a positive cross product
-            // is clockwise on screen, a back face (a front face if mirrored).
-            let cross = (s[1].fixed - s[0].fixed).perp_dot(s[2].fixed - s[0].fixed);
-            if (cross > 0) != mirrored {
-                return;
-            }
+        // Cull before the setup.
+        if cull == Cull::Back && !facing([s[0].fixed, s[1].fixed, s[2].fixed], mirrored) {
+            return;
         }
         let Some((setup, winding)) =
             Setup::new([s[0].fixed, s[1].fixed, s[2].fixed], size.0, size.1)
@@ -574,6 +570,19 @@ impl VertexPlan {
 }
 
 impl Stage<'_> {
+    /// Where the triangles of object `oi` (with uniforms `u`) go, in the
+    /// chunk whose first id is `base`.
+    pub(super) fn placement(&self, base: u32, oi: usize, u: &ObjectUniforms) -> Placement {
+        Placement {
+            base,
+            object: oi as u32,
+            mirrored: u.mirrored,
+            cull: u.cull(),
+            backs_last: self.backs_last && u.cull() == Cull::None,
+            size: self.size,
+        }
+    }
+
     /// Vertex and triangle stages of the setup chunks with `todo[chunk]`
     /// set: the vertex slices their triangles use (those not computed
     /// yet), then their triangles, set up and binned into their chunks.
@@ -675,14 +684,7 @@ impl Stage<'_> {
             |(ci, ((oi, first, count), chunk))| {
                 let (o, u) = (&scene.objects[oi], &objects[oi]);
                 let base = bases[oi];
-                let at = Placement {
-                    base: (ci * CHUNK) as u32,
-                    object: oi as u32,
-                    mirrored: u.mirrored,
-                    cull: u.cull(),
-                    backs_last: self.backs_last && u.cull() == Cull::None,
-                    size: self.size,
-                };
+                let at = self.placement((ci * CHUNK) as u32, oi, u);
                 let tris = &o.mesh.triangles()[first..first + count];
                 let job = SetupJob {
                     at,
@@ -744,9 +746,9 @@ fn triangles_body<M: Mode>(job: &SetupJob, chunk: &mut Chunk) {
         return;
     }
     // Culling back faces, first the cheap tests alone, on the fixed
-    // positions: about half the triangles fail them, and in the loop of
-    // the whole setup each paid for loading and spilling all of its
-    // vertices' window data first.
+    // positions: most triangles fail them (three quarters of a sphere seen
+    // from three radii), and in the loop of the whole setup each paid for
+    // loading and spilling all of its vertices' window data first.
     const _: () = assert!(CHUNK <= 1 << 16);
     let mut kept = [0u16; CHUNK];
     let mut n = 0;
@@ -793,9 +795,9 @@ fn triangles_body<M: Mode>(job: &SetupJob, chunk: &mut Chunk) {
     }
 }
 
-/// `Chunk::push`'s culling test on a triangle's fixed positions `p`:
-/// kept unless clockwise on screen (a back face; a front face if
-/// `mirrored`).
+/// The culling test on a triangle's fixed positions `p`: kept unless
+/// clockwise on screen (with y down, a positive cross product), which is
+/// a back face (a front face if `mirrored`).
 #[inline(always)]
 fn facing(p: [I64Vec2; 3], mirrored: bool) -> bool {
     let cross = (p[1] - p[0]).perp_dot(p[2] - p[0]);
