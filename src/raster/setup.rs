@@ -183,12 +183,36 @@ pub(crate) struct Setup {
     pub swapped: bool,
 }
 
+/// Where [`Setup::place`] puts a triangle: its box and whether canonical
+/// order swaps its vertices 1 and 2.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Placed {
+    /// Inclusive pixel box `[x0, y0, x1, y1]`, inside the viewport.
+    pub bbox: [i32; 4],
+    pub swapped: bool,
+}
+
 impl Setup {
     /// Sets up a triangle from snapped window positions (y down). Returns
     /// `None` for zero area or when no pixel centre of the viewport can be
     /// covered, else the setup and the on-screen winding of the input order.
     #[inline(always)]
     pub fn new(v: [I64Vec2; 3], width: u32, height: u32) -> Option<(Setup, Winding)> {
+        let (placed, winding) = Setup::place(v, width, height)?;
+        let v = if placed.swapped {
+            [v[0], v[2], v[1]]
+        } else {
+            v
+        };
+        let mut setup = Setup::canonical(v, placed.bbox);
+        setup.swapped = placed.swapped;
+        Some((setup, winding))
+    }
+
+    /// The first half of [`Setup::new`]: the box, the canonical order and
+    /// the winding, without the edges (which a caller may not need).
+    #[inline(always)]
+    pub(crate) fn place(v: [I64Vec2; 3], width: u32, height: u32) -> Option<(Placed, Winding)> {
         let cross = (v[1] - v[0]).perp_dot(v[2] - v[0]);
         if cross == 0 {
             return None;
@@ -200,7 +224,6 @@ impl Setup {
             Winding::CounterClockwise
         };
         let swapped = cross < 0;
-        let v = if swapped { [v[0], v[2], v[1]] } else { v };
         let half = SUBPIXEL_ONE / 2;
         let min = v[0].min(v[1]).min(v[2]);
         let max = v[0].max(v[1]).max(v[2]);
@@ -218,19 +241,26 @@ impl Setup {
         if bbox[0] > bbox[2] || bbox[1] > bbox[3] {
             return None;
         }
-        let edges = [
-            Edge::new(v[1], v[2]),
-            Edge::new(v[2], v[0]),
-            Edge::new(v[0], v[1]),
-        ];
-        Some((
-            Setup {
-                edges,
-                bbox: bbox.map(|b| b as i32),
-                swapped,
-            },
-            winding,
-        ))
+        let placed = Placed {
+            bbox: bbox.map(|b| b as i32),
+            swapped,
+        };
+        Some((placed, winding))
+    }
+
+    /// The setup of vertices already in canonical order (as `new` leaves
+    /// them), with their box `bbox` as `new` computed it: the same edges.
+    #[inline(always)]
+    pub(crate) fn canonical(v: [I64Vec2; 3], bbox: [i32; 4]) -> Setup {
+        Setup {
+            edges: [
+                Edge::new(v[1], v[2]),
+                Edge::new(v[2], v[0]),
+                Edge::new(v[0], v[1]),
+            ],
+            bbox,
+            swapped: false,
+        }
     }
 
     /// The edge functions as exact `f64` planes in pixel indices.

@@ -53,8 +53,8 @@ pub(super) fn run(a: BenchArgs) -> Result<()> {
     ))?;
     let stats = renderer.stats();
     eprintln!(
-        "{}: {triangles} triangles at {}x{}, {} thread(s): median {median:.2} ms, min {:.2} ms over {n} frames ({} triangles set up, {} pixels shaded, {} objects and {} chunks hidden)",
-        a.shading, built.width, built.height, threads, t.min_ms, stats.triangles_setup, stats.pixels_shaded, stats.objects_hidden, stats.chunks_hidden
+        "{}: {triangles} triangles at {}x{}, {} thread(s): median {median:.2} ms, min {:.2} ms over {n} frames ({} triangles set up, {} pixels shaded, {} objects and {} chunks hidden, {} triangles skipped in the bands behind drawn depth)",
+        a.shading, built.width, built.height, threads, t.min_ms, stats.triangles_setup, stats.pixels_shaded, stats.objects_hidden, stats.chunks_hidden, stats.triangles_occluded
     );
     Ok(())
 }

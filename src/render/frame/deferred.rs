@@ -204,6 +204,8 @@ fn put(out: &mut [u8], px: &[u32]) {
 /// [`AttrPlanes`] (the same bits as `interpolate_group`'s).
 #[inline(always)]
 pub(super) fn interpolate<M: Mode>(ctx: &Ctx, id: u32, tri: &Tri, x: i32, y: i32) -> Varyings {
+    // Forward shading, which sets up every triangle whole.
+    debug_assert!(!tri.late);
     let lanes = ctx
         .planes(Portable, id, tri, &mut MaybeUninit::uninit())
         .at(tri, x, y);

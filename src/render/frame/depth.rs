@@ -208,9 +208,12 @@ pub(super) fn depth_band_body(
     // The frame left them clear (see `FrameBuffers::drawn_clear`).
     debug_assert!(keys.iter().all(|&k| k == DepthKey::CLEAR));
     for &ci in ctx.order {
-        // Their back faces too: the bands skip these chunks whole.
-        for (t, tri) in ctx.binned(ci, b).chain(ctx.binned_back(ci, b)) {
+        for (t, tri) in ctx.binned(ci, b) {
             raster_keys(tri, t, y0, y1, w, keys);
+        }
+        // Their back faces too: the bands skip these chunks whole.
+        for (t, tri) in ctx.binned_back(ci, b) {
+            raster_keys(&tri.complete(ctx.screen), t, y0, y1, w, keys);
         }
     }
     // Cells of CELL rows: the band's rows of cells, one after another.
@@ -247,7 +250,8 @@ builds! {
                     skipped += 1;
                     continue;
                 }
-                raster_keys(tri, t, y0, y1, w, keys);
+                // Set up only now: most are skipped above.
+                raster_keys(&tri.complete(ctx.screen), t, y0, y1, w, keys);
             }
         }
         skipped

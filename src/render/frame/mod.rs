@@ -113,6 +113,8 @@ struct Ctx<'a> {
     /// its occlusion bound.
     first_object_chunks: usize,
     verts: &'a [Vert],
+    /// The vertices' window data (for [`Tri::complete`]).
+    screen: &'a [Screen],
     objects: &'a [ObjectUniforms],
     lighting: &'a Lighting,
     width: usize,
@@ -178,7 +180,8 @@ impl Ctx<'_> {
     }
 
     /// The varyings of triangle `id` as planes: those set up with it, or
-    /// for a small triangle, the same computed now into `own`. A plain
+    /// for a small or [`late`](Tri::late) triangle, the same computed now
+    /// into `own` (a late one holds what they need). A plain
     /// reference either way: through a `Cow`, the compiler tested which
     /// one it held again at every lane it read.
     #[inline(always)]
@@ -450,6 +453,7 @@ pub(crate) fn draw<M: Mode>(
             order: &order,
             first_object_chunks: usize::MAX,
             verts: &buf.verts,
+            screen: &buf.screen,
             objects: &objects,
             lighting: &lighting,
             width: width as usize,
@@ -570,6 +574,7 @@ pub(crate) fn draw<M: Mode>(
         order: &order,
         first_object_chunks,
         verts: &buf.verts,
+        screen: &buf.screen,
         objects: &objects,
         lighting: &lighting,
         width: width as usize,

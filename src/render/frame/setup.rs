@@ -57,6 +57,14 @@ pub(super) struct Tri {
     /// depths are clamped to it.
     pub(super) near: f32,
     pub(super) steep: bool,
+    /// A kept back face set up only as far as the occlusion test and the
+    /// shading need: all but its depth plane (`z0`, `zx`, `zy`, `steep`),
+    /// which [`Tri::complete`] adds where it is drawn. (Without its edge
+    /// planes too it took 5 % more shading instructions on the 1M
+    /// sphere: the shading's test for it cost registers.)
+    /// Most back faces of an open mesh lie behind its front, and the bands
+    /// skip them by `bbox` and `near` alone.
+    pub(super) late: bool,
     pub(super) object: u32,
     /// Index into the face normals (flat mode only).
     pub(super) face: u32,
@@ -165,8 +173,8 @@ impl Chunk {
         if cull == Cull::Back && !facing([s[0].fixed, s[1].fixed, s[2].fixed], mirrored) {
             return;
         }
-        let Some((setup, winding)) =
-            Setup::new([s[0].fixed, s[1].fixed, s[2].fixed], size.0, size.1)
+        let Some((placed, winding)) =
+            Setup::place([s[0].fixed, s[1].fixed, s[2].fixed], size.0, size.1)
         else {
             return;
         };
@@ -174,14 +182,73 @@ impl Chunk {
         if cull == Cull::Back && !front {
             return;
         }
-        let (v, s) = if setup.swapped {
+        let (v, s) = if placed.swapped {
             ([v[0], v[2], v[1]], [s[0], s[2], s[1]])
         } else {
             (v, s)
         };
+        let id = base + self.tris.len() as u32;
+        let bbox = placed.bbox;
+        if backs_last && !front {
+            // Apart, and set up only where drawn (see `Tri::late`).
+            bin(&mut self.back, &mut self.columns, id, bbox);
+            self.tris.push(Tri::stub(bbox, v, &s, object, face));
+            return;
+        }
+        let mut tri = Tri::new(bbox, v, s, object, face);
+        bin(&mut self.bins, &mut self.columns, id, bbox);
+        let [bx0, by0, bx1, by1] = bbox;
+        if (bx1 - bx0 + 1) * (by1 - by0 + 1) >= PLANES_MIN_BOX {
+            tri.attr = self.attrs.len() as u32;
+            let vars = v.map(|i| &verts[i as usize].var);
+            self.attrs.push(AttrPlanes::new(&tri, vars));
+        }
+        self.tris.push(tri);
+    }
+}
+
+/// Lists triangle `id`, with the box `bbox`, in `bins` (per band) and
+/// widens `columns` (per band), for the bands it spans.
+#[inline(always)]
+fn bin(bins: &mut [Vec<u32>], columns: &mut [[i32; 2]], id: u32, bbox: [i32; 4]) {
+    let [bx0, by0, bx1, by1] = bbox;
+    let (b0, b1) = (by0 as usize / BAND_ROWS, by1 as usize / BAND_ROWS);
+    for (bin, cols) in bins[b0..=b1].iter_mut().zip(&mut columns[b0..=b1]) {
+        bin.push(id);
+        *cols = [cols[0].min(bx0), cols[1].max(bx1)];
+    }
+}
+
+/// A vertex's window position in pixels and its depth, in f64.
+#[inline(always)]
+fn pixel(q: &Screen) -> (f64, f64, f64) {
+    let one = crate::raster::SUBPIXEL_ONE as f64;
+    (q.fixed.x as f64 / one, q.fixed.y as f64 / one, q.z as f64)
+}
+
+/// The largest of a triangle's vertex depths.
+#[inline(always)]
+fn zmax(s: &[Screen; 3]) -> f32 {
+    // Vertex depths are finite and positive: plain comparisons.
+    let max = |a: f32, b: f32| if a > b { a } else { b };
+    max(max(s[0].z, s[1].z), s[2].z)
+}
+
+/// [`Tri::near`] of a triangle whose largest vertex depth is `zmax`.
+#[inline(always)]
+fn near_of(zmax: f32) -> f32 {
+    zmax * (1.0 + 2.0 * Z_SLACK)
+}
+
+impl Tri {
+    /// The triangle of the box `bbox` (as [`Setup::place`] found it) whose
+    /// canonical vertices are `v` with the window data `s`, whole (without
+    /// [`AttrPlanes`]).
+    #[inline(always)]
+    fn new(bbox: [i32; 4], v: [u32; 3], s: [Screen; 3], object: u32, face: u32) -> Tri {
+        let setup = Setup::canonical(s.map(|q| q.fixed), bbox);
         // Depth plane from the snapped positions, in f64.
-        let one = crate::raster::SUBPIXEL_ONE as f64;
-        let p = s.map(|q| (q.fixed.x as f64 / one, q.fixed.y as f64 / one, q.z as f64));
+        let p = s.map(|q| pixel(&q));
         let (d1, d2) = (
             (p[1].0 - p[0].0, p[1].1 - p[0].1, p[1].2 - p[0].2),
             (p[2].0 - p[0].0, p[2].1 - p[0].1, p[2].2 - p[0].2),
@@ -189,11 +256,8 @@ impl Chunk {
         let det = d1.0 * d2.1 - d2.0 * d1.1;
         let zx = (d1.2 * d2.1 - d2.2 * d1.1) / det;
         let zy = (d2.2 * d1.0 - d1.2 * d2.0) / det;
-        let id = base + self.tris.len() as u32;
         let (zx, zy) = (zx as f32, zy as f32);
-        // Vertex depths are finite and positive: plain comparisons.
-        let max = |a: f32, b: f32| if a > b { a } else { b };
-        let zmax = max(max(s[0].z, s[1].z), s[2].z);
+        let zmax = zmax(&s);
         // Bound on the rounding of the depth plane at a pixel of the box
         // (coefficients and evaluation, a few ulps of its largest terms).
         let [bx0, by0, bx1, by1] = setup.bbox;
@@ -203,10 +267,7 @@ impl Chunk {
         // Relative to the depth, like its resolution. NaN (a degenerate
         // plane) fails it: steep.
         let bounded = 4e-7 * spread < Z_SLACK * zmax;
-        // Where steep, pixel depths are clamped to it. (The product's own
-        // rounding is far below the second Z_SLACK.)
-        let near = zmax * (1.0 + 2.0 * Z_SLACK);
-        let mut tri = Tri {
+        Tri {
             bbox: setup.bbox,
             planes: setup.planes(),
             v,
@@ -217,30 +278,47 @@ impl Chunk {
             zy,
             x0: p[0].0 as f32,
             y0: p[0].1 as f32,
-            near,
+            // Where steep, pixel depths are clamped to it. (The product's
+            // own rounding is far below the second Z_SLACK.)
+            near: near_of(zmax),
             steep: !bounded,
+            late: false,
             object,
             face,
-        };
-        let (b0, b1) = (
-            tri.bbox[1] as usize / BAND_ROWS,
-            tri.bbox[3] as usize / BAND_ROWS,
-        );
-        let bins = if backs_last && !front {
-            &mut self.back
-        } else {
-            &mut self.bins
-        };
-        for (bin, cols) in bins[b0..=b1].iter_mut().zip(&mut self.columns[b0..=b1]) {
-            bin.push(id);
-            *cols = [cols[0].min(bx0), cols[1].max(bx1)];
         }
-        if (bx1 - bx0 + 1) * (by1 - by0 + 1) >= PLANES_MIN_BOX {
-            tri.attr = self.attrs.len() as u32;
-            let vars = v.map(|i| &verts[i as usize].var);
-            self.attrs.push(AttrPlanes::new(&tri, vars));
+    }
+
+    /// The [`late`](Tri::late) form of [`Tri::new`]'s triangle.
+    #[inline(always)]
+    fn stub(bbox: [i32; 4], v: [u32; 3], s: &[Screen; 3], object: u32, face: u32) -> Tri {
+        let p = pixel(&s[0]);
+        Tri {
+            bbox,
+            planes: Setup::canonical(s.map(|q| q.fixed), bbox).planes(),
+            v,
+            inv_w: s.map(|q| q.inv_w),
+            attr: NONE,
+            z0: 0.0,
+            zx: 0.0,
+            zy: 0.0,
+            x0: p.0 as f32,
+            y0: p.1 as f32,
+            near: near_of(zmax(s)),
+            steep: false,
+            late: true,
+            object,
+            face,
         }
-        self.tris.push(tri);
+    }
+
+    /// The whole triangle of a [`late`](Tri::late) one, by the frame's
+    /// window data `screen`: the bits [`Tri::new`] gives it in setup.
+    /// Out of line: most late triangles are never drawn.
+    #[cold]
+    #[inline(never)]
+    pub(super) fn complete(&self, screen: &[Screen]) -> Tri {
+        let s = self.v.map(|i| screen[i as usize]);
+        Tri::new(self.bbox, self.v, s, self.object, self.face)
     }
 }
 
@@ -836,6 +914,77 @@ mod tests {
                 }
             })
             .collect()
+    }
+
+    /// The bits of a triangle's fields that the bands and the shading read.
+    fn bits(t: &Tri) -> Vec<u64> {
+        let p = &t.planes;
+        let mut b: Vec<u64> = [p.ex, p.ey, p.e0]
+            .iter()
+            .flatten()
+            .map(|x| x.to_bits())
+            .collect();
+        b.extend(t.bbox.map(|x| x as u64));
+        b.extend(t.v.map(u64::from));
+        b.extend(t.inv_w.map(|x| u64::from(x.to_bits())));
+        b.extend([t.z0, t.zx, t.zy, t.x0, t.y0, t.near].map(|x| u64::from(x.to_bits())));
+        b.extend([
+            t.steep as u64,
+            t.object as u64,
+            t.face as u64,
+            t.attr as u64,
+        ]);
+        b
+    }
+
+    /// A back face set up late: what the bands test before drawing it (box
+    /// and `near`) and what the shading reads of it (all but the depth
+    /// plane) are the whole triangle's bits, and completed it is the whole
+    /// triangle, on random triangles of either winding.
+    #[test]
+    fn late_triangles_complete_to_the_whole_triangles_bits() {
+        let mut rng = crate::test_rng::XorShift::new(0x9e37_79b9_7f4a_7c15);
+        let mut rnd = move || rng.unit_f64();
+        let (mut set_up, mut swapped) = (0, 0);
+        for _ in 0..2000 {
+            let verts = random_vertices(&mut rnd);
+            let s: [Screen; 3] =
+                std::array::from_fn(|i| screen_of(verts[i].clip, true, 320.0, 240.0, 0.1));
+            if s.iter().any(|q| q.needs_clip) {
+                continue;
+            }
+            let Some((placed, _)) = Setup::place(s.map(|q| q.fixed), 320, 240) else {
+                continue;
+            };
+            let window = s;
+            let (v, s) = if placed.swapped {
+                ([0, 2, 1], [s[0], s[2], s[1]])
+            } else {
+                ([0, 1, 2], s)
+            };
+            let full = Tri::new(placed.bbox, v, s, 3, 5);
+            let stub = Tri::stub(placed.bbox, v, &s, 3, 5);
+            assert!(stub.late && !full.late);
+            let (b, f) = (bits(&stub), bits(&full));
+            // All but z0, zx, zy (the depth plane) and `steep`.
+            let depth_plane = 9 + 4 + 3 + 3..9 + 4 + 3 + 3 + 3;
+            for (i, (x, y)) in b.iter().zip(&f).enumerate() {
+                if !depth_plane.contains(&i) && i != f.len() - 4 {
+                    assert_eq!(x, y, "field {i}");
+                }
+            }
+            // The window data by vertex index, as the frame holds it.
+            let done = stub.complete(&window);
+            assert!(!done.late);
+            assert_eq!(bits(&done), f);
+            set_up += 1;
+            swapped += placed.swapped as usize;
+        }
+        // Both windings, often.
+        assert!(
+            swapped > 300 && set_up - swapped > 300,
+            "{set_up} {swapped}"
+        );
     }
 
     /// Varyings from the planes against perspective-correct interpolation
