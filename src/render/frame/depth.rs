@@ -237,8 +237,14 @@ builds! {
         let w = ctx.width;
         let (nrows, y0, y1) = rows_of(ctx, b);
         let bounded = ctx.skips.occlusion;
+        let blocks = far.len() / BACK_GROUPS;
         if bounded {
-            block_far(keys, nrows, w, far);
+            for (g, far) in far.chunks_exact_mut(blocks).enumerate() {
+                let r = g * BACK_ROWS;
+                if r < nrows {
+                    block_far(&keys[r * w..], BACK_ROWS.min(nrows - r), w, far);
+                }
+            }
         }
         let mut skipped = 0;
         for &ci in ctx.order {
@@ -246,7 +252,7 @@ builds! {
                 continue;
             }
             for (t, tri) in ctx.binned_back(ci, b) {
-                if bounded && hidden(far, tri) {
+                if bounded && hidden_in_rows(far, blocks, tri, y0, y1) {
                     skipped += 1;
                     continue;
                 }
@@ -256,6 +262,27 @@ builds! {
         }
         skipped
     }
+}
+
+/// Rows of the back-face pass's blocks: a quarter of a band. A back face
+/// of a pixel or two is tested against the blocks of its own rows, whose
+/// farthest depth is nearer, more often, than the whole band's.
+pub(super) const BACK_ROWS: usize = 8;
+
+/// Rows of blocks per band in the back-face pass.
+pub(super) const BACK_GROUPS: usize = BAND_ROWS / BACK_ROWS;
+const _: () = assert!(BAND_ROWS % BACK_ROWS == 0);
+
+/// [`hidden`] by the blocks of [`BACK_ROWS`] rows that triangle `tri` spans
+/// in rows `y0..=y1` of a band, `far` holding `blocks` blocks per row of
+/// blocks.
+#[inline(always)]
+fn hidden_in_rows(far: &[f32], blocks: usize, tri: &Tri, y0: i32, y1: i32) -> bool {
+    let (g0, g1) = (
+        (tri.bbox[1].max(y0) - y0) as usize / BACK_ROWS,
+        (tri.bbox[3].min(y1) - y0) as usize / BACK_ROWS,
+    );
+    (g0..=g1).all(|g| hidden(&far[g * blocks..][..blocks], tri))
 }
 
 /// Band `b`'s row count, and its first and last rows.

@@ -17,7 +17,7 @@ mod setup;
 mod vertex;
 
 use deferred::{shade_band_rows, shade_one};
-use depth::{back_faces, block_far, depth_band, hidden, key, raster_keys, DepthKey};
+use depth::{back_faces, block_far, depth_band, hidden, key, raster_keys, DepthKey, BACK_GROUPS};
 use setup::{face_normal, screen_of, AttrPlanes, Chunk, Screen, Stage, Tri, VertexPlan, CHUNK};
 
 use std::mem::MaybeUninit;
@@ -54,7 +54,8 @@ pub(crate) struct Scratch {
     /// which saves a pass over the band (a 1080p band's keys are half a
     /// megabyte).
     keys: Vec<DepthKey>,
-    /// Per 8-column block of the band: the farthest depth drawn so far.
+    /// Per 8-column block of the band: the farthest depth drawn so far
+    /// (and for the back faces, per block of [`BACK_GROUPS`] rows of blocks).
     far: Vec<f32>,
     /// Triangles this scratch's bands skipped behind `far`, this frame.
     occluded: usize,
@@ -321,7 +322,7 @@ pub(crate) fn draw<M: Mode>(
     };
     let make = || Scratch {
         keys: vec![DepthKey::CLEAR; BAND_ROWS * width as usize + LANES],
-        far: vec![0.0; (width as usize).div_ceil(OCCLUSION_BLOCK)],
+        far: vec![0.0; (width as usize).div_ceil(OCCLUSION_BLOCK) * BACK_GROUPS],
         occluded: 0,
     };
     // The front chunks: those of the nearest object or, where it has
@@ -689,9 +690,9 @@ fn band_body<M: Mode, const LOBE: u8>(
     };
     // A renderer may be reused at another size: grow the scratch to fit.
     let blocks = w.div_ceil(OCCLUSION_BLOCK);
-    if s.keys.len() < nrows * w + LANES || s.far.len() < blocks {
+    if s.keys.len() < nrows * w + LANES || s.far.len() < blocks * BACK_GROUPS {
         s.keys.resize(nrows * w + LANES, DepthKey::CLEAR);
-        s.far.resize(blocks, 0.0);
+        s.far.resize(blocks * BACK_GROUPS, 0.0);
     }
     // A group of eight may start at the last pixel: pad by eight.
     let predrawn = pre.is_some();
@@ -779,7 +780,7 @@ fn band_body<M: Mode, const LOBE: u8>(
         return forward_shaded;
     }
     if ctx.chunks.iter().any(|c| !c.back[b].is_empty()) {
-        let far = &mut s.far[..blocks];
+        let far = &mut s.far[..blocks * BACK_GROUPS];
         s.occluded += back_faces(ctx.build, ctx, b, keys, far, predrawn);
     }
     let keys = &mut keys[..nrows * w];

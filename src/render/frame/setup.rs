@@ -57,13 +57,12 @@ pub(super) struct Tri {
     /// depths are clamped to it.
     pub(super) near: f32,
     pub(super) steep: bool,
-    /// A kept back face set up only as far as the occlusion test and the
-    /// shading need: all but its depth plane (`z0`, `zx`, `zy`, `steep`),
-    /// which [`Tri::complete`] adds where it is drawn. (Without its edge
-    /// planes too it took 5 % more shading instructions on the 1M
-    /// sphere: the shading's test for it cost registers.)
-    /// Most back faces of an open mesh lie behind its front, and the bands
-    /// skip them by `bbox` and `near` alone.
+    /// A kept back face set up late: all but its depth plane (`z0`, `zx`,
+    /// `zy`, `steep`), which [`Tri::complete`] adds where the bands draw
+    /// it. Most back faces of an open mesh lie behind its front, and the
+    /// bands skip those by `bbox` and `near` alone. The shading reads a
+    /// late triangle as a whole one (it needs no depth plane), so it has
+    /// no test for them: one cost its loop registers.
     pub(super) late: bool,
     pub(super) object: u32,
     /// Index into the face normals (flat mode only).
@@ -773,7 +772,6 @@ impl Stage<'_> {
                     tris,
                     verts,
                     screen,
-                    mirrored: u.mirrored,
                     faces: self.faces,
                 };
                 triangles::<M>(self.build, &job, chunk);
@@ -796,7 +794,6 @@ pub(super) struct SetupJob<'a> {
     tris: &'a [[u32; 3]],
     verts: &'a [Vert],
     screen: &'a [Screen],
-    mirrored: bool,
     faces: bool,
 }
 
@@ -815,8 +812,7 @@ fn triangles_body<M: Mode>(job: &SetupJob, chunk: &mut Chunk) {
         for (k, t) in job.tris.iter().enumerate() {
             let v = t.map(|i| i + job.base);
             let s = v.map(|i| job.screen[i as usize]);
-            if s.iter().any(|q| q.needs_clip) {
-                chunk.to_clip.push((job.at.object, (job.first + k) as u32));
+            if listed_for_clipping(job, chunk, k, s.each_ref()) {
                 continue;
             }
             set_up(job, chunk, &job.at, s, v);
@@ -830,15 +826,14 @@ fn triangles_body<M: Mode>(job: &SetupJob, chunk: &mut Chunk) {
     const _: () = assert!(CHUNK <= 1 << 16);
     let mut kept = [0u16; CHUNK];
     let mut n = 0;
-    let mirrored = job.mirrored;
+    let mirrored = job.at.mirrored;
     // Whether a vertex of the chunk needs clipping (rare): where none
     // does, no triangle is tested for it.
     let [a, b] = job.vertices.map(|i| (i + job.base) as usize);
     if job.screen[a..b].iter().any(|q| q.needs_clip) {
         for (k, t) in job.tris.iter().enumerate() {
             let s = t.map(|i| &job.screen[(i + job.base) as usize]);
-            if s.iter().any(|q| q.needs_clip) {
-                chunk.to_clip.push((job.at.object, (job.first + k) as u32));
+            if listed_for_clipping(job, chunk, k, s) {
                 continue;
             }
             kept[n] = k as u16;
@@ -873,6 +868,17 @@ fn triangles_body<M: Mode>(job: &SetupJob, chunk: &mut Chunk) {
     }
 }
 
+/// Lists input triangle `k` of the chunk for clipping where a vertex of
+/// it (window data `s`) needs clipping; whether it did.
+#[inline(always)]
+fn listed_for_clipping(job: &SetupJob, chunk: &mut Chunk, k: usize, s: [&Screen; 3]) -> bool {
+    let clip = s.iter().any(|q| q.needs_clip);
+    if clip {
+        chunk.to_clip.push((job.at.object, (job.first + k) as u32));
+    }
+    clip
+}
+
 /// The culling test on a triangle's fixed positions `p`: kept unless
 /// clockwise on screen (with y down, a positive cross product), which is
 /// a back face (a front face if `mirrored`).
@@ -887,7 +893,7 @@ fn facing(p: [I64Vec2; 3], mirrored: bool) -> bool {
 #[inline(always)]
 fn set_up(job: &SetupJob, chunk: &mut Chunk, at: &Placement, s: [Screen; 3], v: [u32; 3]) {
     let face = if job.faces {
-        chunk.faces.push(face_normal(job.verts, v, job.mirrored));
+        chunk.faces.push(face_normal(job.verts, v, job.at.mirrored));
         chunk.faces.len() as u32 - 1
     } else {
         0
