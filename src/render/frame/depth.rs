@@ -282,7 +282,8 @@ fn hidden_in_rows(far: &[f32], blocks: usize, tri: &Tri, y0: i32, y1: i32) -> bo
         (tri.bbox[1].max(y0) - y0) as usize / BACK_ROWS,
         (tri.bbox[3].min(y1) - y0) as usize / BACK_ROWS,
     );
-    (g0..=g1).all(|g| hidden(&far[g * blocks..][..blocks], tri))
+    // A half-open range: the inclusive one's iterator was left out of line.
+    (g0..g1 + 1).all(|g| hidden(&far[g * blocks..][..blocks], tri))
 }
 
 /// Band `b`'s row count, and its first and last rows.

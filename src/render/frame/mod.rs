@@ -161,20 +161,21 @@ impl Ctx<'_> {
     /// reads without the prefetch.
     #[inline(always)]
     fn binned(&self, ci: usize, b: usize) -> Binned<'_> {
-        self.binned_in(&self.chunks[ci].bins[b])
+        self.binned_in(ci, &self.chunks[ci].bins[b])
     }
 
     /// The kept back faces of chunk `ci` binned to band `b`
     /// ([`Chunk::back`]), likewise.
     #[inline(always)]
     fn binned_back(&self, ci: usize, b: usize) -> Binned<'_> {
-        self.binned_in(&self.chunks[ci].back[b])
+        self.binned_in(ci, &self.chunks[ci].back[b])
     }
 
     #[inline(always)]
-    fn binned_in<'s>(&'s self, bin: &'s [u32]) -> Binned<'s> {
+    fn binned_in<'s>(&'s self, ci: usize, bin: &'s [u32]) -> Binned<'s> {
         Binned {
-            ctx: self,
+            tris: &self.chunks[ci].tris,
+            base: (ci * CHUNK) as u32,
             bin,
             next: 0,
         }
@@ -211,9 +212,11 @@ impl Ctx<'_> {
 }
 
 /// The iterator of [`Ctx::binned`] (a struct, so that its step is
-/// inlined into the band loops).
+/// inlined into the band loops). A bin lists triangles of one chunk, so
+/// their ids index its triangles from its first id, `base`.
 struct Binned<'a> {
-    ctx: &'a Ctx<'a>,
+    tris: &'a [Tri],
+    base: u32,
     bin: &'a [u32],
     next: usize,
 }
@@ -225,10 +228,12 @@ impl<'a> Iterator for Binned<'a> {
     fn next(&mut self) -> Option<Self::Item> {
         let &t = self.bin.get(self.next)?;
         if let Some(&ahead) = self.bin.get(self.next + PREFETCH) {
-            prefetch(self.ctx.tri(ahead));
+            if let Some(tri) = self.tris.get((ahead - self.base) as usize) {
+                prefetch(tri);
+            }
         }
         self.next += 1;
-        Some((t, self.ctx.tri(t)))
+        Some((t, &self.tris[(t - self.base) as usize]))
     }
 }
 
