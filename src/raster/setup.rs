@@ -179,8 +179,6 @@ pub(crate) struct Setup {
     pub edges: [Edge; 3],
     /// Inclusive pixel box `[x0, y0, x1, y1]`, inside the viewport.
     pub bbox: [i32; 4],
-    /// Whether canonical order swapped input vertices 1 and 2.
-    pub swapped: bool,
 }
 
 /// Where [`Setup::place`] puts a triangle: its box and whether canonical
@@ -204,9 +202,7 @@ impl Setup {
         } else {
             v
         };
-        let mut setup = Setup::canonical(v, placed.bbox);
-        setup.swapped = placed.swapped;
-        Some((setup, winding))
+        Some((Setup::canonical(v, placed.bbox), winding))
     }
 
     /// The first half of [`Setup::new`]: the box, the canonical order and
@@ -259,7 +255,6 @@ impl Setup {
                 Edge::new(v[0], v[1]),
             ],
             bbox,
-            swapped: false,
         }
     }
 

@@ -54,8 +54,9 @@ pub(crate) struct Scratch {
     /// which saves a pass over the band (a 1080p band's keys are half a
     /// megabyte).
     keys: Vec<DepthKey>,
-    /// Per 8-column block of the band: the farthest depth drawn so far
-    /// (and for the back faces, per block of [`BACK_GROUPS`] rows of blocks).
+    /// Per 8-column block of the band: the farthest depth drawn so far.
+    /// The back-face pass splits the band into [`BACK_GROUPS`] rows of
+    /// such blocks, one after another.
     far: Vec<f32>,
     /// Triangles this scratch's bands skipped behind `far`, this frame.
     occluded: usize,
