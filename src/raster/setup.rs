@@ -302,6 +302,114 @@ impl Setup {
     }
 }
 
+/// The AVX2 form of [`EdgePlanes::span`].
+#[cfg(target_arch = "x86_64")]
+pub(crate) mod x86 {
+    use super::EdgePlanes;
+    use crate::simd::Avx2;
+    use std::arch::x86_64::*;
+
+    /// A triangle's exact spans, row by row, in AVX2: the three edges in
+    /// one four-lane register each (lane 3 repeats edge 2, which changes no
+    /// bound) and no branch but the row's. Made only with the
+    /// [`Avx2`] token, which exists only where the CPU has AVX2: that is
+    /// what makes the calls of the `#[target_feature]` functions inside
+    /// sound.
+    #[derive(Clone, Copy)]
+    pub(crate) struct Spans {
+        _avx2: Avx2,
+        /// The slopes in x, the divisors.
+        d: __m256d,
+        /// `−ey` and `−e0`: `n = −(ey·y + e0)` is `−ey·y + −e0` exactly.
+        ney: __m256d,
+        ne0: __m256d,
+        /// Where d = 0 (a parallel edge bounds nothing, or empties the row),
+        /// d > 0 (it bounds the first pixel) and d < 0 (the last).
+        flat: __m256d,
+        rising: __m256d,
+        falling: __m256d,
+        /// The box's first and last columns.
+        left: __m256d,
+        right: __m256d,
+    }
+
+    impl Spans {
+        /// The spans of planes `p` within the inclusive box `bbox`.
+        #[inline(always)]
+        pub(crate) fn new(avx2: Avx2, p: &EdgePlanes, bbox: [i32; 4]) -> Spans {
+            #[inline]
+            #[target_feature(enable = "avx2")]
+            unsafe fn new(avx2: Avx2, p: &EdgePlanes, bbox: [i32; 4]) -> Spans {
+                let lanes = |a: [f64; 3]| _mm256_setr_pd(a[0], a[1], a[2], a[2]);
+                let sign = _mm256_set1_pd(-0.0);
+                let d = lanes(p.ex);
+                let zero = _mm256_setzero_pd();
+                Spans {
+                    _avx2: avx2,
+                    d,
+                    ney: _mm256_xor_pd(lanes(p.ey), sign),
+                    ne0: _mm256_xor_pd(lanes(p.e0), sign),
+                    flat: _mm256_cmp_pd::<_CMP_EQ_OQ>(d, zero),
+                    rising: _mm256_cmp_pd::<_CMP_GT_OQ>(d, zero),
+                    falling: _mm256_cmp_pd::<_CMP_LT_OQ>(d, zero),
+                    left: _mm256_set1_pd(bbox[0] as f64),
+                    right: _mm256_set1_pd(bbox[2] as f64),
+                }
+            }
+            // SAFETY: the token proves AVX2.
+            unsafe { new(avx2, p, bbox) }
+        }
+
+        /// [`EdgePlanes::span`] of row `y`: the same operations on the
+        /// same values, so the same span.
+        #[inline(always)]
+        pub(crate) fn row(&self, y: i32) -> Option<(i32, i32)> {
+            #[inline]
+            #[target_feature(enable = "avx2")]
+            unsafe fn row(s: &Spans, y: i32) -> Option<(i32, i32)> {
+                // A product and a sum, rounded as the scalar form rounds
+                // them (this build does not fuse them).
+                let n = _mm256_add_pd(_mm256_mul_pd(s.ney, _mm256_set1_pd(y as f64)), s.ne0);
+                let empty =
+                    _mm256_and_pd(s.flat, _mm256_cmp_pd::<_CMP_GT_OQ>(n, _mm256_setzero_pd()));
+                if _mm256_movemask_pd(empty) != 0 {
+                    return None;
+                }
+                // `first_at_least(n, d)` for d > 0 is t, or t + 1 where
+                // d·t < n; `last_at_most(−n, −d)` for d < 0 divides the
+                // same and tests −d·t > −n, the same comparison: t, or t − 1.
+                let t = _mm256_round_pd::<{ _MM_FROUND_TO_ZERO | _MM_FROUND_NO_EXC }>(
+                    _mm256_div_pd(n, s.d),
+                );
+                let short = _mm256_cmp_pd::<_CMP_LT_OQ>(_mm256_mul_pd(s.d, t), n);
+                let one = _mm256_and_pd(short, _mm256_set1_pd(1.0));
+                let first = _mm256_blendv_pd(s.left, _mm256_add_pd(t, one), s.rising);
+                let last = _mm256_blendv_pd(s.right, _mm256_sub_pd(t, one), s.falling);
+                let first = _mm_max_pd(
+                    _mm256_castpd256_pd128(first),
+                    _mm256_extractf128_pd::<1>(first),
+                );
+                let first = _mm_max_sd(first, _mm_unpackhi_pd(first, first));
+                let last = _mm_min_pd(
+                    _mm256_castpd256_pd128(last),
+                    _mm256_extractf128_pd::<1>(last),
+                );
+                let last = _mm_min_sd(last, _mm_unpackhi_pd(last, last));
+                // Within the box: small integers, which truncate exactly.
+                // (Not `bool::then`: its closure does not inherit this
+                // function's features, and stayed out of line.)
+                if _mm_comile_sd(first, last) != 0 {
+                    Some((_mm_cvttsd_si32(first), _mm_cvttsd_si32(last)))
+                } else {
+                    None
+                }
+            }
+            // SAFETY: a `Spans` holds the token, which proves AVX2.
+            unsafe { row(self, y) }
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -348,6 +456,51 @@ mod tests {
                 "{m}"
             );
         }
+    }
+
+    /// The AVX2 spans (where this CPU has AVX2) are the scalar ones, on
+    /// triangles of a small grid of vertices, so that many edges are
+    /// horizontal (a slope of 0) or vertical, and at rows above, inside
+    /// and below each box.
+    #[test]
+    #[cfg(target_arch = "x86_64")]
+    fn avx2_spans_are_the_scalar_ones() {
+        use crate::simd::Simd;
+        let Some(avx2) = crate::simd::Build::detect().avx2() else {
+            eprintln!("no AVX2 on this CPU: nothing to compare");
+            return;
+        };
+        let mut rng = crate::test_rng::XorShift::new(0x2545_f491_4f6c_dd1d);
+        let o = SUBPIXEL_ONE;
+        let (mut rows, mut flat) = (0, 0);
+        for case in 0..20_000 {
+            // Vertices on a grid of half pixels, some off it by a subpixel.
+            let mut v = || {
+                let r = rng.next_u64();
+                let c =
+                    |s: u64| (((r >> s) % 24) as i64 - 4) * o / 2 + ((r >> (s + 8)) % 3) as i64 - 1;
+                I64Vec2::new(c(0), c(16))
+            };
+            let tri = [v(), v(), v()];
+            let Some((s, _)) = Setup::new(tri, 8 + case % 9, 9 + case % 7) else {
+                continue;
+            };
+            let p = s.planes();
+            let spans = x86::Spans::new(avx2, &p, s.bbox);
+            flat += p.ex.iter().filter(|&&d| d == 0.0).count();
+            for y in s.bbox[1] - 2..=s.bbox[3] + 2 {
+                rows += 1;
+                assert_eq!(
+                    spans.row(y),
+                    p.span(s.bbox, y),
+                    "case {case}, row {y}: {tri:?}"
+                );
+            }
+        }
+        assert!(
+            rows > 100_000 && flat > 500,
+            "{rows} rows, {flat} flat edges"
+        );
     }
 
     #[test]

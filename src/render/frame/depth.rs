@@ -145,11 +145,19 @@ pub(super) fn block_far(keys: &[DepthKey], nrows: usize, w: usize, far: &mut [f3
 /// depths clamped if it is steep: what the bands and the depth pre-pass
 /// both draw.
 #[inline(always)]
-pub(super) fn raster_keys(tri: &Tri, t: u32, y0: i32, y1: i32, w: usize, keys: &mut [DepthKey]) {
+pub(super) fn raster_keys<S: Simd>(
+    simd: S,
+    tri: &Tri,
+    t: u32,
+    y0: i32,
+    y1: i32,
+    w: usize,
+    keys: &mut [DepthKey],
+) {
     if tri.steep {
-        raster_steep(tri, t, y0, y1, w, keys);
+        raster_steep(simd, tri, t, y0, y1, w, keys);
     } else {
-        raster_depth::<false>(tri, t, y0, y1, w, keys);
+        raster_depth::<S, false>(simd, tri, t, y0, y1, w, keys);
     }
 }
 
@@ -157,13 +165,22 @@ pub(super) fn raster_keys(tri: &Tri, t: u32, y0: i32, y1: i32, w: usize, keys: &
 /// triangles, out of line so that the hot loops stay as they were.
 #[cold]
 #[inline(never)]
-pub(super) fn raster_steep(tri: &Tri, t: u32, y0: i32, y1: i32, w: usize, keys: &mut [DepthKey]) {
-    raster_depth::<true>(tri, t, y0, y1, w, keys);
+pub(super) fn raster_steep<S: Simd>(
+    simd: S,
+    tri: &Tri,
+    t: u32,
+    y0: i32,
+    y1: i32,
+    w: usize,
+    keys: &mut [DepthKey],
+) {
+    raster_depth::<S, true>(simd, tri, t, y0, y1, w, keys);
 }
 
 /// The depth keys of one triangle in rows `y0..=y1` of a band.
 #[inline(always)]
-pub(super) fn raster_depth<const CLAMP: bool>(
+pub(super) fn raster_depth<S: Simd, const CLAMP: bool>(
+    simd: S,
     tri: &Tri,
     t: u32,
     y0: i32,
@@ -178,9 +195,9 @@ pub(super) fn raster_depth<const CLAMP: bool>(
     // (AVX2), and at 16 or more, spans with a masked last group are as
     // fast as full groups with pixels one at a time after.
     if tri.bbox[2] - tri.bbox[0] < 4 {
-        raster_small::<CLAMP>(tri, t, y0, y1, w, keys);
+        raster_small::<S, CLAMP>(simd, tri, t, y0, y1, w, keys);
     } else {
-        raster_spans::<CLAMP>(tri, t, y0, y1, w, keys);
+        raster_spans::<S, CLAMP>(simd, tri, t, y0, y1, w, keys);
     }
 }
 
@@ -188,14 +205,15 @@ builds! {
     /// The front chunks' depth in band `b`, reduced to the farthest
     /// depth per cell into `far`, `cols` cells per row of cells (for
     /// [`Skips::hidden_objects`](super::Skips)).
-    pub(super) fn depth_band [] [] (_simd)
+    pub(super) fn depth_band [] [] (simd)
     (ctx: &Ctx, b: usize, keys: &mut [DepthKey], cols: usize, far: &mut [f32]) {
-        depth_band_body(ctx, b, keys, cols, far)
+        depth_band_body(simd, ctx, b, keys, cols, far)
     }
 }
 
 #[inline(always)]
-pub(super) fn depth_band_body(
+pub(super) fn depth_band_body<S: Simd>(
+    simd: S,
     ctx: &Ctx,
     b: usize,
     keys: &mut [DepthKey],
@@ -209,11 +227,11 @@ pub(super) fn depth_band_body(
     debug_assert!(keys.iter().all(|&k| k == DepthKey::CLEAR));
     for &ci in ctx.order {
         for (t, tri) in ctx.binned(ci, b) {
-            raster_keys(tri, t, y0, y1, w, keys);
+            raster_keys(simd, tri, t, y0, y1, w, keys);
         }
         // Their back faces too: the bands skip these chunks whole.
         for (t, tri) in ctx.binned_back(ci, b) {
-            raster_keys(&tri.complete(ctx.screen), t, y0, y1, w, keys);
+            raster_keys(simd, &tri.complete(ctx.screen), t, y0, y1, w, keys);
         }
     }
     // Cells of CELL rows: the band's rows of cells, one after another.
@@ -231,7 +249,7 @@ builds! {
     /// `far`): most of a mesh's back faces lie behind its front. Returns
     /// how many it skipped. Out of line: inlined, the band loops' own
     /// copy of the rasterization took more instructions per row.
-    pub(super) fn back_faces [] [] (_simd)
+    pub(super) fn back_faces [] [] (simd)
     #[inline(never)]
     (ctx: &Ctx, b: usize, keys: &mut [DepthKey], far: &mut [f32], predrawn: bool) -> usize {
         let w = ctx.width;
@@ -257,7 +275,7 @@ builds! {
                     continue;
                 }
                 // Set up only now: most are skipped above.
-                raster_keys(&tri.complete(ctx.screen), t, y0, y1, w, keys);
+                raster_keys(simd, &tri.complete(ctx.screen), t, y0, y1, w, keys);
             }
         }
         skipped
@@ -312,7 +330,8 @@ pub(super) fn hidden(far: &[f32], tri: &Tri) -> bool {
 /// (integers below 2⁵⁰) and less the fill rule's bias, so exactly the
 /// pixels of [`Setup::span`](crate::raster::setup::Setup::span) pass.
 #[inline(always)]
-pub(super) fn raster_small<const CLAMP: bool>(
+pub(super) fn raster_small<S: Simd, const CLAMP: bool>(
+    simd: S,
     tri: &Tri,
     t: u32,
     y0: i32,
@@ -320,6 +339,11 @@ pub(super) fn raster_small<const CLAMP: bool>(
     w: usize,
     keys: &mut [DepthKey],
 ) {
+    #[cfg(target_arch = "x86_64")]
+    if let Some(avx2) = simd.avx2() {
+        return x86::raster_small::<CLAMP>(avx2, tri, t, y0, y1, w, keys);
+    }
+    let _ = simd;
     const N: usize = 4;
     let [bx0, by0, bx1, by1] = tri.bbox;
     let ex = tri.planes.ex;
@@ -356,7 +380,8 @@ pub(super) fn raster_small<const CLAMP: bool>(
 /// first, the lanes past its last masked off: no per-pixel edge test,
 /// and only the groups a span reaches.
 #[inline(always)]
-pub(super) fn raster_spans<const CLAMP: bool>(
+pub(super) fn raster_spans<S: Simd, const CLAMP: bool>(
+    simd: S,
     tri: &Tri,
     t: u32,
     y0: i32,
@@ -364,6 +389,11 @@ pub(super) fn raster_spans<const CLAMP: bool>(
     w: usize,
     keys: &mut [DepthKey],
 ) {
+    #[cfg(target_arch = "x86_64")]
+    if let Some(avx2) = simd.avx2() {
+        return x86::raster_spans::<CLAMP>(avx2, tri, t, y0, y1, w, keys);
+    }
+    let _ = simd;
     let [_, by0, _, by1] = tri.bbox;
     // A loop of its own rather than `for_each_span`'s closure, which the
     // compiler kept out of line.
@@ -427,6 +457,191 @@ fn read_keys<const N: usize>(slots: &[DepthKey]) -> [DepthKey; N] {
     std::array::from_fn(|l| slots[l])
 }
 
+/// The AVX2 form of [`raster_spans`]. It takes the
+/// [`Avx2`](crate::simd::Avx2) token, which exists only where the CPU has
+/// AVX2: that is what makes the calls of the `#[target_feature]` function
+/// inside sound.
+#[cfg(target_arch = "x86_64")]
+mod x86 {
+    use super::{DepthKey, Tri, LEAST};
+    use crate::raster::setup::x86::Spans;
+    use crate::shade::lanes::LANES;
+    use crate::simd::Avx2;
+    use std::arch::x86_64::*;
+
+    /// Four keys as one 32-byte value at any address.
+    #[derive(Clone, Copy)]
+    #[repr(C, packed)]
+    struct Unaligned(__m256i);
+
+    /// [`raster_small`](super::raster_small) in registers: the box's four
+    /// columns are one group on every row, so the edge values are kept per
+    /// lane and stepped by a row's slope (exact: integers below 2⁵⁰, as
+    /// every form of them is), and the depth's column term is the same on
+    /// every row. The compiler's rendering of the portable form took about
+    /// 95 instructions a row.
+    #[inline(always)]
+    pub(super) fn raster_small<const CLAMP: bool>(
+        _: Avx2,
+        tri: &Tri,
+        t: u32,
+        y0: i32,
+        y1: i32,
+        w: usize,
+        keys: &mut [DepthKey],
+    ) {
+        let [bx0, by0, bx1, by1] = tri.bbox;
+        let (ya, yb) = (y0.max(by0), y1.min(by1));
+        if ya > yb {
+            return;
+        }
+        // The group of every row lies in the slice (padded by eight past
+        // its last row).
+        assert!(bx0 >= 0 && (yb - y0) as usize * w + bx0 as usize + 4 <= keys.len());
+        // SAFETY: the token proves AVX2 (the band loops this is inlined
+        // into are compiled with it); the loads and stores are of the
+        // four keys of rows `ya..=yb` at `bx0`, checked above.
+        unsafe {
+            let p = &tri.planes;
+            let l = _mm256_setr_pd(0.0, 1.0, 2.0, 3.0);
+            let (x, y) = (
+                _mm256_add_pd(_mm256_set1_pd(bx0 as f64), l),
+                _mm256_set1_pd(ya as f64),
+            );
+            let edge = |i: usize| {
+                let (ex, ey) = (_mm256_set1_pd(p.ex[i]), _mm256_set1_pd(p.ey[i]));
+                _mm256_add_pd(
+                    _mm256_add_pd(_mm256_mul_pd(ex, x), _mm256_mul_pd(ey, y)),
+                    _mm256_set1_pd(p.e0[i]),
+                )
+            };
+            // Columns past the box are never inside: −∞ stays −∞.
+            let past = _mm256_cmp_pd::<_CMP_GT_OQ>(l, _mm256_set1_pd((bx1 - bx0) as f64));
+            let mut e = [
+                _mm256_blendv_pd(edge(0), _mm256_set1_pd(f64::NEG_INFINITY), past),
+                edge(1),
+                edge(2),
+            ];
+            let step = p.ey.map(|ey| _mm256_set1_pd(ey));
+            // zx·((x + l) + 0.5 − x0), as the portable form rounds it.
+            let xl = _mm_add_ps(_mm_set1_ps(bx0 as f32), _mm_setr_ps(0.0, 1.0, 2.0, 3.0));
+            let column = _mm_mul_ps(
+                _mm_set1_ps(tri.zx),
+                _mm_sub_ps(_mm_add_ps(xl, _mm_set1_ps(0.5)), _mm_set1_ps(tri.x0)),
+            );
+            let id = _mm256_set1_epi64x((!t) as i64);
+            let (least, near) = (_mm_set1_ps(LEAST), _mm_set1_ps(tri.near));
+            let zero = _mm256_setzero_pd();
+            let mut at = keys.as_mut_ptr().add((ya - y0) as usize * w + bx0 as usize);
+            for y in ya..=yb {
+                // Inside where all three are at least 0 (−0 included).
+                let min = _mm256_min_pd(_mm256_min_pd(e[0], e[1]), e[2]);
+                let inside = _mm256_castpd_si256(_mm256_cmp_pd::<_CMP_GE_OQ>(min, zero));
+                let zr = tri.z0 + tri.zy * (y as f32 + 0.5 - tri.y0);
+                let mut z = _mm_add_ps(_mm_set1_ps(zr), column);
+                if CLAMP {
+                    z = _mm_min_ps(z, near);
+                }
+                let z = _mm_castps_si128(_mm_max_ps(z, least));
+                let new = _mm256_or_si256(_mm256_slli_epi64::<32>(_mm256_cvtepu32_epi64(z)), id);
+                let new = _mm256_and_si256(new, inside);
+                // A plain load of the old keys, not a masked store of the
+                // new ones (see `read_keys`).
+                let old = std::ptr::read_volatile(at.cast::<Unaligned>()).0;
+                let nearer = _mm256_blendv_epi8(old, new, _mm256_cmpgt_epi64(new, old));
+                _mm256_storeu_si256(at.cast::<__m256i>(), nearer);
+                for (e, s) in e.iter_mut().zip(&step) {
+                    *e = _mm256_add_pd(*e, *s);
+                }
+                at = at.wrapping_add(w);
+            }
+        }
+    }
+
+    /// [`raster_spans`](super::raster_spans) with its group of eight keys
+    /// in registers: the compiler's rendering of the portable form built
+    /// the depths in two halves and each key from pieces, 55 instructions
+    /// a group; the span is [`Spans::row`]'s.
+    #[inline(always)]
+    pub(super) fn raster_spans<const CLAMP: bool>(
+        avx2: Avx2,
+        tri: &Tri,
+        t: u32,
+        y0: i32,
+        y1: i32,
+        w: usize,
+        keys: &mut [DepthKey],
+    ) {
+        let spans = Spans::new(avx2, &tri.planes, tri.bbox);
+        // SAFETY: the token proves AVX2 (the band loops this is inlined
+        // into are compiled with it, so the intrinsics inline there); the
+        // loads and stores are of eight keys within `keys`, checked per
+        // row below. Not a `#[target_feature]` function of its own: the
+        // compiler kept that one out of line, a call per triangle.
+        unsafe {
+            let [_, by0, _, by1] = tri.bbox;
+            // Lane l holds the depth of the pixel at this offset: unpacked
+            // with the id, lanes 0, 1, 4, 5 make the group's first four
+            // keys and 2, 3, 6, 7 its last four.
+            let offsets = _mm256_setr_ps(0.0, 1.0, 4.0, 5.0, 2.0, 3.0, 6.0, 7.0);
+            let lane = _mm256_setr_epi32(0, 1, 4, 5, 2, 3, 6, 7);
+            let id = _mm256_set1_epi32(!t as i32);
+            let (half, x0, zx) = (
+                _mm256_set1_ps(0.5),
+                _mm256_set1_ps(tri.x0),
+                _mm256_set1_ps(tri.zx),
+            );
+            let (least, near) = (_mm256_set1_ps(LEAST), _mm256_set1_ps(tri.near));
+            for y in y0.max(by0)..=y1.min(by1) {
+                let Some((xa, xb)) = spans.row(y) else {
+                    continue;
+                };
+                let row = (y - y0) as usize * w;
+                // Every group's eight keys lie in the slice (it is padded
+                // by eight past its last row).
+                assert!(xa >= 0 && row + xb as usize + LANES <= keys.len());
+                let zr = _mm256_set1_ps(tri.z0 + tri.zy * (y as f32 + 0.5 - tri.y0));
+                let mut at = keys.as_mut_ptr().add(row + xa as usize).cast::<__m256i>();
+                // x + l, exact (integers far below 2²⁴), as the portable
+                // form's `x as f32 + l`.
+                let mut xl = _mm256_add_ps(_mm256_set1_ps(xa as f32), offsets);
+                let mut last = xb - xa;
+                loop {
+                    // zr + zx·((x + l) + 0.5 − x0), as the portable form
+                    // rounds it; then `key`'s clamps (NaN to LEAST, as
+                    // `f32::max` does: the second operand).
+                    let mut z = _mm256_add_ps(
+                        zr,
+                        _mm256_mul_ps(zx, _mm256_sub_ps(_mm256_add_ps(xl, half), x0)),
+                    );
+                    if CLAMP {
+                        z = _mm256_min_ps(z, near);
+                    }
+                    let z = _mm256_castps_si256(_mm256_max_ps(z, least));
+                    // Lanes past the span's last pixel take the clear key
+                    // (all zeros), which every key beats.
+                    let keep = _mm256_cmpgt_epi32(_mm256_set1_epi32(last + 1), lane);
+                    let (z, id) = (_mm256_and_si256(z, keep), _mm256_and_si256(id, keep));
+                    let new = [_mm256_unpacklo_epi32(id, z), _mm256_unpackhi_epi32(id, z)];
+                    for (k, new) in new.into_iter().enumerate() {
+                        // A plain load of the old keys, not a masked store of
+                        // the new ones (see `read_keys`).
+                        let old = std::ptr::read_volatile(at.add(k).cast::<Unaligned>()).0;
+                        let nearer = _mm256_blendv_epi8(old, new, _mm256_cmpgt_epi64(new, old));
+                        _mm256_storeu_si256(at.add(k), nearer);
+                    }
+                    last -= LANES as i32;
+                    if last < 0 {
+                        break;
+                    }
+                    at = at.add(2);
+                    xl = _mm256_add_ps(xl, _mm256_set1_ps(LANES as f32));
+                }
+            }
+        }
+    }
+}
+
 /// Lane offsets as `f32` (exact), for depth across a group.
 pub(super) const LANE_F32: [f32; LANES] = [0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0];
 
@@ -440,6 +655,7 @@ mod tests {
     use crate::raster::SUBPIXEL_ONE;
     use crate::render::frame::setup::Chunk;
     use crate::render::occlusion::Z_SLACK;
+    use crate::simd::Build;
 
     #[test]
     fn volatile_reads_return_the_keys_in_order_and_masked_keys_lose() {
@@ -547,27 +763,30 @@ mod tests {
             let y0 = tri.bbox[1] + (rnd() * 3.0) as i32 - 1;
             let y0 = y0.max(0);
             let rows = (h as i32 - y0) as usize;
-            let mut keys = vec![DepthKey::CLEAR; rows * w as usize + LANES];
-            raster_keys(tri, 7, y0, h as i32 - 1, w as usize, &mut keys);
-            for (n, k) in keys.iter().enumerate() {
-                let (x, y) = ((n % w as usize) as i32, (n / w as usize) as i32 + y0);
-                let covered = n < rows * w as usize && {
-                    let e = setup.edge_values(x, y);
-                    (0..3).all(|i| e[i] >= setup.edges[i].bias)
-                };
-                assert_eq!(
-                    *k != DepthKey::CLEAR,
-                    covered,
-                    "case {case}, pixel ({x}, {y})"
-                );
-                if covered {
-                    assert_eq!(k.id(), 7);
-                    pixels += 1;
+            // The plain build's spans and this CPU's widest build's.
+            for build in [Build::Portable, Build::detect()] {
+                let mut keys = vec![DepthKey::CLEAR; rows * w as usize + LANES];
+                raster_keys(build, tri, 7, y0, h as i32 - 1, w as usize, &mut keys);
+                for (n, k) in keys.iter().enumerate() {
+                    let (x, y) = ((n % w as usize) as i32, (n / w as usize) as i32 + y0);
+                    let covered = n < rows * w as usize && {
+                        let e = setup.edge_values(x, y);
+                        (0..3).all(|i| e[i] >= setup.edges[i].bias)
+                    };
+                    assert_eq!(
+                        *k != DepthKey::CLEAR,
+                        covered,
+                        "case {case}, {build:?}, pixel ({x}, {y})"
+                    );
+                    if covered {
+                        assert_eq!(k.id(), 7);
+                        pixels += 1;
+                    }
                 }
             }
         }
         assert!(
-            widths.iter().all(|&n| n > 300) && pixels > 100_000,
+            widths.iter().all(|&n| n > 300) && pixels > 200_000,
             "{widths:?} {pixels}"
         );
     }
@@ -608,7 +827,7 @@ mod tests {
             assert!(tri.near >= zmax);
             let (y0, y1) = (tri.bbox[1], tri.bbox[3]);
             let mut keys = vec![DepthKey::CLEAR; (y1 - y0 + 1) as usize * w as usize + LANES];
-            raster_keys(tri, 0, y0, y1, w as usize, &mut keys);
+            raster_keys(Build::detect(), tri, 0, y0, y1, w as usize, &mut keys);
             // The exact plane, in f64, through the snapped vertices.
             let one = SUBPIXEL_ONE as f64;
             let q = s.map(|v| (v.fixed.x as f64 / one, v.fixed.y as f64 / one, v.z as f64));

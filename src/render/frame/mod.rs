@@ -664,14 +664,15 @@ builds! {
     /// Rasterizes and shades one band; returns the number of shaded
     /// pixels. `pre`, where given, holds the band's keys of the chunks
     /// marked `predrawn`.
-    fn band [M: Mode, const LOBE: u8] [M, LOBE] (_simd)
+    fn band [M: Mode, const LOBE: u8] [M, LOBE] (simd)
     (ctx: &Ctx, b: usize, rows: &mut [u8], pre: Option<&mut [DepthKey]>, s: &mut Scratch) -> usize {
-        band_body::<M, LOBE>(ctx, b, rows, pre, s)
+        band_body::<_, M, LOBE>(simd, ctx, b, rows, pre, s)
     }
 }
 
 #[inline(always)]
-fn band_body<M: Mode, const LOBE: u8>(
+fn band_body<S: Simd, M: Mode, const LOBE: u8>(
+    simd: S,
     ctx: &Ctx,
     b: usize,
     rows: &mut [u8],
@@ -751,7 +752,7 @@ fn band_body<M: Mode, const LOBE: u8>(
                 continue;
             }
             if deferred {
-                raster_keys(tri, t, y0, y1, w, keys);
+                raster_keys(simd, tri, t, y0, y1, w, keys);
                 continue;
             }
             tri.planes.for_each_span(tri.bbox, y0, y1, |y, xa, xb| {
