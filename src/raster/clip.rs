@@ -19,6 +19,8 @@ pub(crate) const MAX_VARYINGS: usize = 6;
 
 /// A vertex after the vertex stage: clip-space position and varyings.
 #[derive(Debug, Clone, Copy, Default)]
+// In order, the position first: the vertex stage stores eight at once.
+#[repr(C)]
 pub(crate) struct Vert {
     pub clip: Vec4,
     pub var: [f32; MAX_VARYINGS],

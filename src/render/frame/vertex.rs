@@ -7,8 +7,8 @@
 //! One vertex at a time, the stage took 169 instructions per vertex (of
 //! them a square root, two divisions and the branches of the clip tests),
 //! and a sixth of the 1M-triangle sphere's frame; in AVX2 intrinsics,
-//! eight at a time, it takes 110, most of them gathering the positions
-//! and writing the vertices out.
+//! eight at a time, it took 110, most of them gathering the positions
+//! and writing the vertices out, and with those two in shuffles, 73.
 
 use glam::{DAffine3, I64Vec2, Mat3, Mat4, Vec3, Vec4};
 
@@ -61,13 +61,21 @@ fn vertices_body<M: Mode, S: Simd>(simd: S, job: &VertexJob, v: &mut [Vert], s: 
     let batches = v.chunks_mut(LANES).zip(s.chunks_mut(LANES));
     for ((vs, ss), (ps, ns)) in batches.zip(pos.chunks(LANES).zip(nrm.chunks(LANES))) {
         // A short last batch repeats its last vertex in the spare lanes.
-        let p = soa(ps);
-        let normals = M::NEEDS_NORMAL.then(|| soa(ns));
+        let p = soa(simd, ps);
+        let normals = M::NEEDS_NORMAL.then(|| soa(simd, ns));
         let b = batch(simd, &t, &p, normals.as_ref());
         let v3 = |a: &[Lanes; 3]| V3::new(F8(a[0]), F8(a[1]), F8(a[2]));
         let [a, c] = M::vertex(job.lighting, u, v3(&b.world), v3(&b.normal), v3(&p));
         let var = [a.x.0, a.y.0, a.z.0, c.x.0, c.y.0, c.z.0];
         let clip = &b.clip;
+        #[cfg(target_arch = "x86_64")]
+        if let (Some(avx2), Ok(vs)) = (simd.avx2(), <&mut [Vert; LANES]>::try_from(&mut *vs)) {
+            x86::store(avx2, clip, &var, vs);
+            for (k, sc) in ss.iter_mut().enumerate() {
+                *sc = b.screen.get(k);
+            }
+            continue;
+        }
         for (k, (vert, sc)) in vs.iter_mut().zip(ss.iter_mut()).enumerate() {
             *vert = Vert {
                 clip: Vec4::new(clip[0][k], clip[1][k], clip[2][k], clip[3][k]),
@@ -144,7 +152,12 @@ fn batch<S: Simd>(simd: S, t: &Transform, p: &[Lanes; 3], n: Option<&[Lanes; 3]>
 
 /// Up to eight vectors as lanes; a short batch repeats its last vector.
 #[inline(always)]
-fn soa(a: &[Vec3]) -> [Lanes; 3] {
+fn soa<S: Simd>(simd: S, a: &[Vec3]) -> [Lanes; 3] {
+    #[cfg(target_arch = "x86_64")]
+    if let (Some(avx2), Ok(a)) = (simd.avx2(), <&[Vec3; LANES]>::try_from(a)) {
+        return x86::soa(avx2, a);
+    }
+    let _ = simd;
     let mut out = [[0.0; LANES]; 3];
     let last = a.len() - 1;
     for k in 0..LANES {
@@ -188,11 +201,144 @@ impl ScreenLanes {
 /// order (no fused multiply-adds).
 #[cfg(target_arch = "x86_64")]
 mod x86 {
-    use super::{BatchLanes, Lanes, ScreenLanes, Transform, LANES};
+    use super::{BatchLanes, Lanes, ScreenLanes, Transform, Vec3, Vert, LANES};
+    use crate::raster::clip::MAX_VARYINGS;
     use crate::raster::GUARD_LIMIT;
     use crate::raster::SUBPIXEL_ONE;
     use crate::simd::Avx2;
     use std::arch::x86_64::*;
+
+    /// Eight vectors as lanes, from three pairs of 16-byte loads and five
+    /// shuffles (the compiler's rendering of the portable form moved each
+    /// coordinate alone: about 65 instructions a batch).
+    #[inline(always)]
+    pub(super) fn soa(_: Avx2, a: &[Vec3; LANES]) -> [Lanes; 3] {
+        #[inline]
+        #[target_feature(enable = "avx2")]
+        unsafe fn soa(a: &[Vec3; LANES]) -> [Lanes; 3] {
+            // SAFETY: `Vec3` is three `f32`s in order (`repr(C)`), so the
+            // eight are 24 floats in a row; every load is inside them.
+            unsafe {
+                let f = a.as_ptr().cast::<f32>();
+                let pair = |lo: usize, hi: usize| {
+                    _mm256_insertf128_ps::<1>(
+                        _mm256_castps128_ps256(_mm_loadu_ps(f.add(lo))),
+                        _mm_loadu_ps(f.add(hi)),
+                    )
+                };
+                // x0 y0 z0 x1 | x4 y4 z4 x5, y1 z1 x2 y2 | y5 z5 x6 y6,
+                // z2 x3 y3 z3 | z6 x7 y7 z7.
+                let (m03, m14, m25) = (pair(0, 12), pair(4, 16), pair(8, 20));
+                // x2 y2 x3 y3 | x6 y6 x7 y7 and y0 z0 y1 z1 | y4 z4 y5 z5.
+                let xy = _mm256_shuffle_ps::<0b10_01_11_10>(m14, m25);
+                let yz = _mm256_shuffle_ps::<0b01_00_10_01>(m03, m14);
+                let mut out = [[0.0; LANES]; 3];
+                _mm256_storeu_ps(
+                    out[0].as_mut_ptr(),
+                    _mm256_shuffle_ps::<0b10_00_11_00>(m03, xy),
+                );
+                _mm256_storeu_ps(
+                    out[1].as_mut_ptr(),
+                    _mm256_shuffle_ps::<0b11_01_10_00>(yz, xy),
+                );
+                _mm256_storeu_ps(
+                    out[2].as_mut_ptr(),
+                    _mm256_shuffle_ps::<0b11_00_11_01>(yz, m25),
+                );
+                out
+            }
+        }
+        // SAFETY: the token proves AVX2.
+        unsafe { soa(a) }
+    }
+
+    /// Eight vertices from lanes: the position and the first four
+    /// varyings by an eight-by-eight transpose, each vertex's first 32
+    /// bytes in one store, then its last two varyings in one 8-byte store
+    /// (the compiler's rendering of the portable form wrote each float
+    /// alone: about 80 instructions a batch).
+    #[inline(always)]
+    pub(super) fn store(
+        _: Avx2,
+        clip: &[Lanes; 4],
+        var: &[Lanes; MAX_VARYINGS],
+        out: &mut [Vert; LANES],
+    ) {
+        #[inline]
+        #[target_feature(enable = "avx2")]
+        unsafe fn store(clip: &[Lanes; 4], var: &[Lanes; MAX_VARYINGS], out: &mut [Vert; LANES]) {
+            // SAFETY: the loads read whole lanes; `Vert` is `repr(C)`, its
+            // position (16 bytes) then its six varyings (24), so the stores
+            // write vertex k's 40 bytes from its start.
+            unsafe {
+                let r = |l: &Lanes| _mm256_loadu_ps(l.as_ptr());
+                let rows = [
+                    r(&clip[0]),
+                    r(&clip[1]),
+                    r(&clip[2]),
+                    r(&clip[3]),
+                    r(&var[0]),
+                    r(&var[1]),
+                    r(&var[2]),
+                    r(&var[3]),
+                ];
+                // Pairs, then quads within each 128-bit half, then halves.
+                let lo = |a, b| _mm256_unpacklo_ps(a, b);
+                let hi = |a, b| _mm256_unpackhi_ps(a, b);
+                let t = [
+                    lo(rows[0], rows[1]),
+                    hi(rows[0], rows[1]),
+                    lo(rows[2], rows[3]),
+                    hi(rows[2], rows[3]),
+                    lo(rows[4], rows[5]),
+                    hi(rows[4], rows[5]),
+                    lo(rows[6], rows[7]),
+                    hi(rows[6], rows[7]),
+                ];
+                let q = |a, b, even: bool| {
+                    if even {
+                        _mm256_shuffle_ps::<0b01_00_01_00>(a, b)
+                    } else {
+                        _mm256_shuffle_ps::<0b11_10_11_10>(a, b)
+                    }
+                };
+                // Column c of a half: q[c] holds the position, q[c + 4] the
+                // varyings, for vertices c (low half) and c + 4 (high).
+                let q = [
+                    q(t[0], t[2], true),
+                    q(t[0], t[2], false),
+                    q(t[1], t[3], true),
+                    q(t[1], t[3], false),
+                    q(t[4], t[6], true),
+                    q(t[4], t[6], false),
+                    q(t[5], t[7], true),
+                    q(t[5], t[7], false),
+                ];
+                let base = out.as_mut_ptr();
+                for c in 0..4 {
+                    let first = |k: usize| base.add(k).cast::<f32>();
+                    _mm256_storeu_ps(first(c), _mm256_permute2f128_ps::<0x20>(q[c], q[c + 4]));
+                    _mm256_storeu_ps(first(c + 4), _mm256_permute2f128_ps::<0x31>(q[c], q[c + 4]));
+                }
+                // Varyings 4 and 5: v4 v5 of vertices 0, 1 | 4, 5 and of
+                // 2, 3 | 6, 7.
+                let (a, b) = (r(&var[4]), r(&var[5]));
+                let pairs = [lo(a, b), hi(a, b)];
+                for (h, p) in pairs.into_iter().enumerate() {
+                    let halves = [_mm256_castps256_ps128(p), _mm256_extractf128_ps::<1>(p)];
+                    for (g, v) in halves.into_iter().enumerate() {
+                        let k = 4 * g + 2 * h;
+                        // 8-aligned: a `Vert` is 16-aligned, these 32 bytes in.
+                        let last = |k: usize| base.add(k).cast::<f32>().add(8).cast::<f64>();
+                        _mm_storel_pd(last(k), _mm_castps_pd(v));
+                        _mm_storeh_pd(last(k + 1), _mm_castps_pd(v));
+                    }
+                }
+            }
+        }
+        // SAFETY: the token proves AVX2.
+        unsafe { store(clip, var, out) }
+    }
 
     #[inline(always)]
     pub(super) fn batch(
@@ -329,6 +475,7 @@ mod x86 {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::raster::clip::MAX_VARYINGS;
     use crate::simd::{Build, Portable};
     use glam::{DMat3, DVec3, Quat};
 
@@ -340,6 +487,39 @@ mod tests {
             self.0 ^= self.0 >> 7;
             self.0 ^= self.0 << 17;
             lo + (hi - lo) * ((self.0 >> 40) as f32 / (1u64 << 24) as f32)
+        }
+    }
+
+    /// The AVX2 gather of eight vectors into lanes and store of eight
+    /// vertices from lanes move every value to its place: against the
+    /// portable gather and field-by-field vertices, on distinct values (so
+    /// a swapped lane or field shows), where this CPU has AVX2.
+    #[test]
+    #[cfg(target_arch = "x86_64")]
+    fn avx2_gathers_and_stores_move_every_lane() {
+        let Some(avx2) = Build::detect().avx2() else {
+            eprintln!("no AVX2 on this CPU: nothing to compare");
+            return;
+        };
+        let mut rng = Rng(0x2545_f491_4f6c_dd1d);
+        for _ in 0..100 {
+            let v: [Vec3; LANES] = std::array::from_fn(|_| {
+                Vec3::new(
+                    rng.next(-9.0, 9.0),
+                    rng.next(-9.0, 9.0),
+                    rng.next(-9.0, 9.0),
+                )
+            });
+            assert_eq!(x86::soa(avx2, &v), soa(Portable, &v));
+            let mut lane = || -> Lanes { std::array::from_fn(|_| rng.next(-9.0, 9.0)) };
+            let clip: [Lanes; 4] = std::array::from_fn(|_| lane());
+            let var: [Lanes; MAX_VARYINGS] = std::array::from_fn(|_| lane());
+            let mut out = [Vert::default(); LANES];
+            x86::store(avx2, &clip, &var, &mut out);
+            for (k, v) in out.iter().enumerate() {
+                assert_eq!(v.clip.to_array(), clip.map(|c| c[k]), "vertex {k}");
+                assert_eq!(v.var, var.map(|c| c[k]), "vertex {k}");
+            }
         }
     }
 
@@ -436,7 +616,7 @@ mod tests {
     /// stage's own `soa`.
     fn lanes_of(pts: &[(Vec3, Vec3)]) -> ([Lanes; 3], [Lanes; 3]) {
         let (p, n): (Vec<Vec3>, Vec<Vec3>) = pts.iter().copied().unzip();
-        (soa(&p), soa(&n))
+        (soa(Portable, &p), soa(Portable, &n))
     }
 
     /// The same bits, or both NaN (whose payloads may differ with the
