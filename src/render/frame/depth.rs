@@ -435,19 +435,14 @@ fn read_keys<const N: usize>(slots: &[DepthKey]) -> [DepthKey; N] {
     let slots = &slots[..N];
     #[cfg(target_arch = "x86_64")]
     {
-        use std::arch::x86_64::__m256i;
-        /// Four keys as one 32-byte value at any address.
-        #[derive(Clone, Copy)]
-        #[repr(C, packed)]
-        struct Unaligned(__m256i);
         let mut out = [DepthKey::CLEAR; N];
         for (o, src) in out.chunks_exact_mut(4).zip(slots.chunks_exact(4)) {
-            // SAFETY: `src` is four keys (32 bytes) of a live slice, and
-            // `Unaligned` is 32 bytes with alignment 1; any 32 bytes are
-            // four valid keys (plain `u64`s).
+            // SAFETY: `src` is four keys (32 bytes) of a live slice; any 32
+            // bytes are four valid keys (plain `u64`s).
             let four = unsafe {
-                let v = std::ptr::read_volatile(src.as_ptr().cast::<Unaligned>());
-                std::mem::transmute::<Unaligned, [DepthKey; 4]>(v)
+                std::mem::transmute::<std::arch::x86_64::__m256i, [DepthKey; 4]>(x86::load4(
+                    src.as_ptr(),
+                ))
             };
             o.copy_from_slice(&four);
         }
@@ -457,10 +452,10 @@ fn read_keys<const N: usize>(slots: &[DepthKey]) -> [DepthKey; N] {
     std::array::from_fn(|l| slots[l])
 }
 
-/// The AVX2 form of [`raster_spans`]. It takes the
+/// The AVX2 forms of [`raster_small`] and [`raster_spans`], and the keys'
+/// volatile load that [`read_keys`] shares. The rasters take the
 /// [`Avx2`](crate::simd::Avx2) token, which exists only where the CPU has
-/// AVX2: that is what makes the calls of the `#[target_feature]` function
-/// inside sound.
+/// AVX2: that is what makes their intrinsics sound.
 #[cfg(target_arch = "x86_64")]
 mod x86 {
     use super::{DepthKey, Tri, LEAST};
@@ -469,10 +464,21 @@ mod x86 {
     use crate::simd::Avx2;
     use std::arch::x86_64::*;
 
-    /// Four keys as one 32-byte value at any address.
-    #[derive(Clone, Copy)]
-    #[repr(C, packed)]
-    struct Unaligned(__m256i);
+    /// The four keys at `p`, by one volatile 32-byte load (see
+    /// [`read_keys`](super::read_keys)).
+    ///
+    /// # Safety
+    /// `p` points to four keys that may be read.
+    #[inline(always)]
+    pub(super) unsafe fn load4(p: *const DepthKey) -> __m256i {
+        /// Four keys as one 32-byte value at any address.
+        #[derive(Clone, Copy)]
+        #[repr(C, packed)]
+        struct Unaligned(__m256i);
+        // SAFETY: the caller's; `Unaligned` has alignment 1, and any 32
+        // bytes are a valid `__m256i`.
+        unsafe { std::ptr::read_volatile(p.cast::<Unaligned>()).0 }
+    }
 
     /// [`raster_small`](super::raster_small) in registers: the box's four
     /// columns are one group on every row, so the edge values are kept per
@@ -491,6 +497,7 @@ mod x86 {
         keys: &mut [DepthKey],
     ) {
         let [bx0, by0, bx1, by1] = tri.bbox;
+        debug_assert!(bx1 - bx0 < 4, "a box of at most four columns");
         let (ya, yb) = (y0.max(by0), y1.min(by1));
         if ya > yb {
             return;
@@ -547,7 +554,7 @@ mod x86 {
                 let new = _mm256_and_si256(new, inside);
                 // A plain load of the old keys, not a masked store of the
                 // new ones (see `read_keys`).
-                let old = std::ptr::read_volatile(at.cast::<Unaligned>()).0;
+                let old = load4(at);
                 let nearer = _mm256_blendv_epi8(old, new, _mm256_cmpgt_epi64(new, old));
                 _mm256_storeu_si256(at.cast::<__m256i>(), nearer);
                 for (e, s) in e.iter_mut().zip(&step) {
@@ -626,7 +633,7 @@ mod x86 {
                     for (k, new) in new.into_iter().enumerate() {
                         // A plain load of the old keys, not a masked store of
                         // the new ones (see `read_keys`).
-                        let old = std::ptr::read_volatile(at.add(k).cast::<Unaligned>()).0;
+                        let old = load4(at.add(k).cast());
                         let nearer = _mm256_blendv_epi8(old, new, _mm256_cmpgt_epi64(new, old));
                         _mm256_storeu_si256(at.add(k), nearer);
                     }

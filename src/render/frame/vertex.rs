@@ -69,20 +69,26 @@ fn vertices_body<M: Mode, S: Simd>(simd: S, job: &VertexJob, v: &mut [Vert], s: 
         let var = [a.x.0, a.y.0, a.z.0, c.x.0, c.y.0, c.z.0];
         let clip = &b.clip;
         #[cfg(target_arch = "x86_64")]
-        if let (Some(avx2), Ok(vs)) = (simd.avx2(), <&mut [Vert; LANES]>::try_from(&mut *vs)) {
-            x86::store(avx2, clip, &var, vs);
-            for (k, sc) in ss.iter_mut().enumerate() {
-                *sc = b.screen.get(k);
+        let stored = match (simd.avx2(), <&mut [Vert; LANES]>::try_from(&mut *vs)) {
+            (Some(avx2), Ok(vs)) => {
+                x86::store(avx2, clip, &var, vs);
+                true
             }
-            continue;
+            _ => false,
+        };
+        #[cfg(not(target_arch = "x86_64"))]
+        let stored = false;
+        if !stored {
+            for (k, vert) in vs.iter_mut().enumerate() {
+                *vert = Vert {
+                    clip: Vec4::new(clip[0][k], clip[1][k], clip[2][k], clip[3][k]),
+                    var: [
+                        var[0][k], var[1][k], var[2][k], var[3][k], var[4][k], var[5][k],
+                    ],
+                };
+            }
         }
-        for (k, (vert, sc)) in vs.iter_mut().zip(ss.iter_mut()).enumerate() {
-            *vert = Vert {
-                clip: Vec4::new(clip[0][k], clip[1][k], clip[2][k], clip[3][k]),
-                var: [
-                    var[0][k], var[1][k], var[2][k], var[3][k], var[4][k], var[5][k],
-                ],
-            };
+        for (k, sc) in ss.iter_mut().enumerate() {
             *sc = b.screen.get(k);
         }
     }
