@@ -202,19 +202,22 @@ pub(crate) fn movemask<S: Simd>(simd: S, m: [u32; LANES]) -> u32 {
         .fold(0, |acc, (l, &x)| acc | ((x >> 31) << l))
 }
 
-/// The low 32 bits of each of eight `u64`s; with AVX2 (`simd` proves it),
-/// three shuffles into one register. The compiler's own rendering built
-/// the result from two 16-byte halves stored apart and read back as one
+/// The low 32 bits of each of eight `u64`s, two rows of four read where
+/// they are; with AVX2 (`simd` proves it), one load per row and three
+/// shuffles into one register. The compiler's own rendering built the
+/// result from two 16-byte halves stored apart and read back as one
 /// 32-byte value, a load that store forwarding cannot serve (a stall of
-/// some ten cycles per group on Zen 3).
+/// some ten cycles per group on Zen 3); and an array of all eight,
+/// copied whole, was one 64-byte load of two 32-byte stores under
+/// AVX-512 (the same stall, a twentieth of a Phong frame on Zen 4).
 #[inline(always)]
-pub(crate) fn low_halves<S: Simd>(simd: S, v: [u64; LANES]) -> [u32; LANES] {
+pub(crate) fn low_halves<S: Simd>(simd: S, rows: [&[u64; LANES / 2]; 2]) -> [u32; LANES] {
     #[cfg(target_arch = "x86_64")]
     if let Some(avx2) = simd.avx2() {
-        return x86::low_halves(avx2, v);
+        return x86::low_halves(avx2, rows);
     }
     let _ = simd;
-    v.map(|x| x as u32)
+    std::array::from_fn(|l| rows[l / 4][l % 4] as u32)
 }
 
 /// Eight lanes of a mask, all ones or all zeros per lane.
@@ -317,16 +320,16 @@ mod x86 {
     }
 
     #[inline(always)]
-    pub(super) fn low_halves(_: Avx2, v: [u64; LANES]) -> [u32; LANES] {
+    pub(super) fn low_halves(_: Avx2, rows: [&[u64; LANES / 2]; 2]) -> [u32; LANES] {
         #[inline]
         #[target_feature(enable = "avx2")]
-        unsafe fn low_halves(v: [u64; LANES]) -> [u32; LANES] {
+        unsafe fn low_halves(rows: [&[u64; LANES / 2]; 2]) -> [u32; LANES] {
             let mut out = [0u32; LANES];
-            // SAFETY: unaligned loads of eight u64s that exist (two halves
-            // of four) and an unaligned store of eight u32s into `out`.
+            // SAFETY: unaligned loads of two rows of four u64s that exist
+            // and an unaligned store of eight u32s into `out`.
             unsafe {
-                let lo = _mm256_loadu_si256(v.as_ptr().cast());
-                let hi = _mm256_loadu_si256(v.as_ptr().add(4).cast());
+                let lo = _mm256_loadu_si256(rows[0].as_ptr().cast());
+                let hi = _mm256_loadu_si256(rows[1].as_ptr().cast());
                 // Each half's even words (the low halves) to its low 128 bits.
                 let even = _mm256_setr_epi32(0, 2, 4, 6, 1, 3, 5, 7);
                 let lo = _mm256_permutevar8x32_epi32(lo, even);
@@ -337,7 +340,7 @@ mod x86 {
             out
         }
         // SAFETY: the token proves AVX2.
-        unsafe { low_halves(v) }
+        unsafe { low_halves(rows) }
     }
 
     #[inline(always)]
@@ -617,9 +620,11 @@ mod tests {
                 x
             });
             let want: [u32; LANES] = std::array::from_fn(|l| (v[l] & 0xffff_ffff) as u32);
-            assert_eq!(low_halves(Portable, v), want);
+            let (a, b) = v.split_at(LANES / 2);
+            let rows = [a, b].map(|r| <&[u64; LANES / 2]>::try_from(r).unwrap());
+            assert_eq!(low_halves(Portable, rows), want);
             // The widest build the CPU has (AVX2's shuffles where it has it).
-            assert_eq!(low_halves(Build::detect(), v), want, "{v:x?}");
+            assert_eq!(low_halves(Build::detect(), rows), want, "{v:x?}");
         }
     }
 

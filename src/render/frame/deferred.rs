@@ -132,28 +132,31 @@ fn strip<M: Mode, const LOBE: u8, S: Simd>(
         let (k, rest) = k.split_at_mut(COLS * full);
         (&mut k[COLS * first_full..COLS * last_full], rest)
     });
-    // Group `g` (counted from `first`)'s keys, row by row, each read once
-    // and left clear.
+    // The tags of group `g` (counted from `first`)'s keys, row by row,
+    // each key read once, where it is, and left clear.
     let mut take = |g: usize| {
         if first + g == full {
-            return take_short(keys.each_mut().map(|(_, rest)| &mut **rest));
+            return take_short(simd, keys.each_mut().map(|(_, rest)| &mut **rest));
         }
-        let mut k = [DepthKey::CLEAR; LANES];
-        for (r, (mid, _)) in keys.iter_mut().enumerate() {
-            let src = &mut mid[COLS * g..COLS * (g + 1)];
-            k[COLS * r..COLS * (r + 1)].copy_from_slice(src);
-            src.fill(DepthKey::CLEAR);
+        let [(k0, _), (k1, _)] = &mut keys;
+        let rows = [k0, k1].map(|k| {
+            <&mut [DepthKey; COLS]>::try_from(&mut k[COLS * g..COLS * (g + 1)])
+                .expect("a group's row is four keys")
+        });
+        let tags = DepthKey::tags(simd, [&*rows[0], &*rows[1]]);
+        for row in rows {
+            *row = [DepthKey::CLEAR; COLS];
         }
-        k
+        tags
     };
     let mut batch = [Interpolated::EMPTY; BATCH];
     let mut g0 = 0;
     while g0 < last - first {
         let n = BATCH.min(last - first - g0);
         for (i, slot) in batch[..n].iter_mut().enumerate() {
-            let k = take(g0 + i);
+            let tags = take(g0 + i);
             let x = (COLS * (first + g0 + i)) as i32;
-            interpolate_group::<M, LOBE, S>(simd, ctx, k, x, y, shaded, slot);
+            interpolate_group::<M, LOBE, S>(simd, ctx, tags, x, y, shaded, slot);
         }
         for (i, slot) in batch[..n].iter().enumerate() {
             let px = finish_group::<M, LOBE, S>(simd, ctx, slot);
@@ -170,16 +173,16 @@ fn strip<M: Mode, const LOBE: u8, S: Simd>(
     }
 }
 
-/// The keys of a row's short last group, in each row: the lanes of its
+/// The tags of a row's short last group, in each row: the lanes of its
 /// missing columns clear. Out of line: it is one group a row at most.
 #[inline(never)]
-fn take_short(rests: [&mut [DepthKey]; GROUP_ROWS]) -> [DepthKey; LANES] {
-    let mut k = [DepthKey::CLEAR; LANES];
-    for (lanes, rest) in k.chunks_exact_mut(GROUP_COLUMNS).zip(rests) {
+fn take_short<S: Simd>(simd: S, rests: [&mut [DepthKey]; GROUP_ROWS]) -> [u32; LANES] {
+    let mut k = [[DepthKey::CLEAR; GROUP_COLUMNS]; GROUP_ROWS];
+    for (lanes, rest) in k.iter_mut().zip(rests) {
         lanes[..rest.len()].copy_from_slice(rest);
         rest.fill(DepthKey::CLEAR);
     }
-    k
+    DepthKey::tags(simd, [&k[0], &k[1]])
 }
 
 /// The pixels of a row's short last group, in each row, as far as it
@@ -295,8 +298,8 @@ impl Interpolated {
     };
 }
 
-/// The varyings of a group from its depth keys, into `g`, adding the
-/// covered pixels to `shaded`: lane `l` at column `x0 + l % 4` of row
+/// The varyings of a group from its depth keys' tags, into `g`, adding
+/// the covered pixels to `shaded`: lane `l` at column `x0 + l % 4` of row
 /// `y + l / 4`.
 ///
 /// Interpolation runs once per distinct triangle of the group on all
@@ -307,13 +310,12 @@ impl Interpolated {
 fn interpolate_group<M: Mode, const LOBE: u8, S: Simd>(
     simd: S,
     ctx: &Ctx,
-    keys: [DepthKey; LANES],
+    tags: [u32; LANES],
     x0: i32,
     y: i32,
     shaded: &mut usize,
     g: &mut Interpolated,
 ) {
-    let tags = DepthKey::tags(simd, keys);
     let empty = tags.map(|t| if t == 0 { u32::MAX } else { 0 });
     g.tags = tags;
     g.empty = empty;

@@ -88,10 +88,13 @@ impl DepthKey {
         self.0 as u32
     }
 
-    /// The tags of eight keys (each key's low half; see `tag`).
+    /// The tags of eight keys, two rows of four (each key's low half; see
+    /// `tag`), read where they are.
     #[inline(always)]
-    pub(super) fn tags<S: Simd>(simd: S, keys: [DepthKey; LANES]) -> [u32; LANES] {
-        low_halves(simd, keys.map(|k| k.0))
+    pub(super) fn tags<S: Simd>(simd: S, rows: [&[DepthKey; LANES / 2]; 2]) -> [u32; LANES] {
+        // Copies of a row each, which the compiler reads in place.
+        let [a, b] = rows.map(|r| r.map(|k| k.0));
+        low_halves(simd, [&a, &b])
     }
 
     /// The triangle id of a tag other than 0.
