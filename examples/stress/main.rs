@@ -90,7 +90,7 @@ fn main() {
                             f.extend(out.failures);
                         }
                     }
-                    if (i + 1) % step == 0 {
+                    if (i + 1).is_multiple_of(step) {
                         eprintln!(
                             "{:>3} %  {} cases  {:.0} s",
                             (i + 1) * 100 / n,

@@ -175,7 +175,7 @@ fn build(path: &Path, geometry: Geometry) -> Result<Mesh> {
 /// line number) only if it is inside geometry.
 fn decode(bytes: &[u8]) -> Result<Cow<'_, str>, String> {
     let utf16 = |rest: &[u8], big_endian: bool| -> Result<Cow<'_, str>, String> {
-        if rest.len() % 2 != 0 {
+        if !rest.len().is_multiple_of(2) {
             return Err("UTF-16 text with an odd number of bytes".into());
         }
         let units = rest.chunks_exact(2).map(|b| {

@@ -29,7 +29,7 @@ pub(crate) const BLOCK: usize = 8;
 pub(crate) const CELL: usize = 8;
 /// Rows of cells per band.
 pub(crate) const CELL_ROWS_PER_BAND: usize = BAND_ROWS / CELL;
-const _: () = assert!(CELL == BLOCK && BAND_ROWS % CELL == 0);
+const _: () = assert!(CELL == BLOCK && BAND_ROWS.is_multiple_of(CELL));
 
 /// The most a triangle's pixel depth can rise above its largest vertex
 /// depth by rounding, relative to that depth: triangles whose plane could

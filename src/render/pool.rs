@@ -182,7 +182,7 @@ fn wait_for_job(s: &Shared, seen: usize) -> usize {
             return e;
         }
         spins = spins.wrapping_add(1);
-        if spins % 64 != 0 || start.elapsed() < SPIN {
+        if !spins.is_multiple_of(64) || start.elapsed() < SPIN {
             std::hint::spin_loop();
         } else {
             // `run` unparks after bumping the epoch, so a wake-up between

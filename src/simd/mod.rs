@@ -131,6 +131,11 @@ impl Avx512 {
 pub(crate) trait Simd: Copy {
     /// The AVX2 token, if this instruction set has AVX2.
     fn avx2(self) -> Option<Avx2>;
+    /// The AVX-512 token, if this instruction set has the AVX-512 build's
+    /// features.
+    fn avx512(self) -> Option<Avx512> {
+        None
+    }
 }
 
 impl Simd for Portable {
@@ -151,6 +156,10 @@ impl Simd for Avx512 {
     #[inline(always)]
     fn avx2(self) -> Option<Avx2> {
         Some(Avx512::avx2(self))
+    }
+    #[inline(always)]
+    fn avx512(self) -> Option<Avx512> {
+        Some(self)
     }
 }
 
@@ -196,6 +205,13 @@ impl Simd for Build {
             Build::Portable => None,
             Build::Avx2(t) => Some(t),
             Build::Avx512(t) => Some(t.avx2()),
+        }
+    }
+    #[inline(always)]
+    fn avx512(self) -> Option<Avx512> {
+        match self {
+            Build::Avx512(t) => Some(t),
+            _ => None,
         }
     }
 }

@@ -292,7 +292,7 @@ pub(super) const BACK_ROWS: usize = 8;
 
 /// Rows of blocks per band in the back-face pass.
 pub(super) const BACK_GROUPS: usize = BAND_ROWS / BACK_ROWS;
-const _: () = assert!(BAND_ROWS % BACK_ROWS == 0);
+const _: () = assert!(BAND_ROWS.is_multiple_of(BACK_ROWS));
 
 /// [`hidden`] by the blocks of [`BACK_ROWS`] rows that triangle `tri` spans
 /// in rows `y0..=y1` of a band, `far` holding `blocks` blocks per row of
@@ -343,8 +343,8 @@ pub(super) fn raster_small<S: Simd, const CLAMP: bool>(
     keys: &mut [DepthKey],
 ) {
     #[cfg(target_arch = "x86_64")]
-    if let Some(avx2) = simd.avx2() {
-        return x86::raster_small::<CLAMP>(avx2, tri, t, y0, y1, w, keys);
+    if let Some(isa) = x86::Isa::of(simd) {
+        return x86::raster_small::<CLAMP>(isa, tri, t, y0, y1, w, keys);
     }
     let _ = simd;
     const N: usize = 4;
@@ -393,8 +393,8 @@ pub(super) fn raster_spans<S: Simd, const CLAMP: bool>(
     keys: &mut [DepthKey],
 ) {
     #[cfg(target_arch = "x86_64")]
-    if let Some(avx2) = simd.avx2() {
-        return x86::raster_spans::<CLAMP>(avx2, tri, t, y0, y1, w, keys);
+    if let Some(isa) = x86::Isa::of(simd) {
+        return x86::raster_spans::<CLAMP>(isa, tri, t, y0, y1, w, keys);
     }
     let _ = simd;
     let [_, by0, _, by1] = tri.bbox;
@@ -434,7 +434,7 @@ pub(super) fn raster_spans<S: Simd, const CLAMP: bool>(
 /// cases (b) to (d) 3–13 % faster, with 17–29 % fewer band instructions).
 #[inline(always)]
 fn read_keys<const N: usize>(slots: &[DepthKey]) -> [DepthKey; N] {
-    const { assert!(N % 4 == 0) };
+    const { assert!(N.is_multiple_of(4)) };
     let slots = &slots[..N];
     #[cfg(target_arch = "x86_64")]
     {
@@ -464,8 +464,58 @@ mod x86 {
     use super::{DepthKey, Tri, LEAST};
     use crate::raster::setup::x86::Spans;
     use crate::shade::lanes::LANES;
-    use crate::simd::Avx2;
+    use crate::simd::{Avx2, Avx512, Simd};
     use std::arch::x86_64::*;
+
+    /// The x86 build a raster runs in, with its token: AVX2, or AVX-512
+    /// as well. Known at compile time in each build's copy of the band
+    /// loops, so its matches fold away.
+    #[derive(Clone, Copy)]
+    pub(super) enum Isa {
+        /// The AVX2 build.
+        Avx2(Avx2),
+        /// The AVX-512 build.
+        Avx512(Avx512),
+    }
+
+    impl Isa {
+        /// The build of `simd`, if it has AVX2.
+        #[inline(always)]
+        pub(super) fn of<S: Simd>(simd: S) -> Option<Isa> {
+            match (simd.avx512(), simd.avx2()) {
+                (Some(t), _) => Some(Isa::Avx512(t)),
+                (None, Some(t)) => Some(Isa::Avx2(t)),
+                (None, None) => None,
+            }
+        }
+
+        /// Its AVX2 token (AVX-512's check included AVX2).
+        #[inline(always)]
+        fn avx2(self) -> Avx2 {
+            match self {
+                Isa::Avx2(t) => t,
+                Isa::Avx512(t) => t.avx2(),
+            }
+        }
+
+        /// The nearer of each lane's two keys, their signed 64-bit maximum
+        /// (keys are below 2⁶³): with AVX-512 one instruction, where the
+        /// compiler makes the AVX2 form (a comparison and a blend) three.
+        ///
+        /// # Safety
+        /// Called where the token's features are enabled (the band loops
+        /// of its build), so that the intrinsics inline.
+        #[inline(always)]
+        unsafe fn nearer(self, old: __m256i, new: __m256i) -> __m256i {
+            // SAFETY: the token proves the features of each arm.
+            unsafe {
+                match self {
+                    Isa::Avx512(_) => _mm256_max_epi64(old, new),
+                    Isa::Avx2(_) => _mm256_blendv_epi8(old, new, _mm256_cmpgt_epi64(new, old)),
+                }
+            }
+        }
+    }
 
     /// The four keys at `p`, by one volatile 32-byte load (see
     /// [`read_keys`](super::read_keys)).
@@ -491,7 +541,7 @@ mod x86 {
     /// 95 instructions a row.
     #[inline(always)]
     pub(super) fn raster_small<const CLAMP: bool>(
-        _: Avx2,
+        isa: Isa,
         tri: &Tri,
         t: u32,
         y0: i32,
@@ -508,9 +558,10 @@ mod x86 {
         // The group of every row lies in the slice (padded by eight past
         // its last row).
         assert!(bx0 >= 0 && (yb - y0) as usize * w + bx0 as usize + 4 <= keys.len());
-        // SAFETY: the token proves AVX2 (the band loops this is inlined
-        // into are compiled with it); the loads and stores are of the
-        // four keys of rows `ya..=yb` at `bx0`, checked above.
+        // SAFETY: the token proves AVX2, or AVX-512 as well (the band
+        // loops this is inlined into are compiled with them); the loads
+        // and stores are of the four keys of rows `ya..=yb` at `bx0`,
+        // checked above.
         unsafe {
             let p = &tri.planes;
             let l = _mm256_setr_pd(0.0, 1.0, 2.0, 3.0);
@@ -558,7 +609,7 @@ mod x86 {
                 // A plain load of the old keys, not a masked store of the
                 // new ones (see `read_keys`).
                 let old = load4(at);
-                let nearer = _mm256_blendv_epi8(old, new, _mm256_cmpgt_epi64(new, old));
+                let nearer = isa.nearer(old, new);
                 _mm256_storeu_si256(at.cast::<__m256i>(), nearer);
                 for (e, s) in e.iter_mut().zip(&step) {
                     *e = _mm256_add_pd(*e, *s);
@@ -574,7 +625,7 @@ mod x86 {
     /// a group; the span is [`Spans::row`]'s.
     #[inline(always)]
     pub(super) fn raster_spans<const CLAMP: bool>(
-        avx2: Avx2,
+        isa: Isa,
         tri: &Tri,
         t: u32,
         y0: i32,
@@ -582,12 +633,13 @@ mod x86 {
         w: usize,
         keys: &mut [DepthKey],
     ) {
-        let spans = Spans::new(avx2, &tri.planes, tri.bbox);
-        // SAFETY: the token proves AVX2 (the band loops this is inlined
-        // into are compiled with it, so the intrinsics inline there); the
-        // loads and stores are of eight keys within `keys`, checked per
-        // row below. Not a `#[target_feature]` function of its own: the
-        // compiler kept that one out of line, a call per triangle.
+        let spans = Spans::new(isa.avx2(), &tri.planes, tri.bbox);
+        // SAFETY: the token proves AVX2, or AVX-512 as well (the band
+        // loops this is inlined into are compiled with them, so the
+        // intrinsics inline there); the loads and stores are of eight
+        // keys within `keys`, checked per row below. Not a
+        // `#[target_feature]` function of its own: the compiler kept that
+        // one out of line, a call per triangle.
         unsafe {
             let [_, by0, _, by1] = tri.bbox;
             // Lane l holds the depth of the pixel at this offset: unpacked
@@ -637,7 +689,7 @@ mod x86 {
                         // A plain load of the old keys, not a masked store of
                         // the new ones (see `read_keys`).
                         let old = load4(at.add(k).cast());
-                        let nearer = _mm256_blendv_epi8(old, new, _mm256_cmpgt_epi64(new, old));
+                        let nearer = isa.nearer(old, new);
                         _mm256_storeu_si256(at.add(k), nearer);
                     }
                     last -= LANES as i32;
@@ -665,7 +717,7 @@ mod tests {
     use crate::raster::SUBPIXEL_ONE;
     use crate::render::frame::setup::Chunk;
     use crate::render::occlusion::Z_SLACK;
-    use crate::simd::Build;
+    use crate::simd::{with_isa, Build, Isa};
 
     #[test]
     fn volatile_reads_return_the_keys_in_order_and_masked_keys_lose() {
@@ -773,8 +825,10 @@ mod tests {
             let y0 = tri.bbox[1] + (rnd() * 3.0) as i32 - 1;
             let y0 = y0.max(0);
             let rows = (h as i32 - y0) as usize;
-            // The plain build's spans and this CPU's widest build's.
-            for build in [Build::Portable, Build::detect()] {
+            // The plain build's spans, AVX2's and this CPU's widest
+            // build's (AVX-512's keys take their own instruction).
+            let avx2 = with_isa(Isa::Avx2, Build::detect);
+            for build in [Build::Portable, avx2, Build::detect()] {
                 let mut keys = vec![DepthKey::CLEAR; rows * w as usize + LANES];
                 raster_keys(build, tri, 7, y0, h as i32 - 1, w as usize, &mut keys);
                 for (n, k) in keys.iter().enumerate() {

@@ -588,7 +588,7 @@ mod tests {
                         rng.next(-5.0, 5.0),
                     ),
                 };
-                let n = if (case + k) % 7 == 0 {
+                let n = if (case + k).is_multiple_of(7) {
                     Vec3::ZERO
                 } else {
                     Vec3::new(

@@ -289,7 +289,7 @@ fn material(k: u32) -> Material {
         albedo: Vec3::new(0.2 + 0.1 * k as f32, 0.5, 0.9 - 0.2 * k as f32),
         ks: [0.5, 0.0, 1.0][k as usize % 3],
         shininess: [64.0, 8.0, 300.0][k as usize % 3],
-        specular: if k % 2 == 0 {
+        specular: if k.is_multiple_of(2) {
             SpecularModel::Phong
         } else {
             SpecularModel::Blinn

@@ -348,7 +348,7 @@ pub(super) fn footer_notes(sheet: &Sheet, factor: u32, inset_display: Option<u32
 
 /// "×8" for integer magnifications, "×0.75" otherwise.
 pub(super) fn magnification(display: u32, size: u32) -> String {
-    if size > 0 && display % size == 0 {
+    if size > 0 && display.is_multiple_of(size) {
         format!("×{}", display / size)
     } else {
         format!("×{:.2}", display as f32 / size.max(1) as f32)
