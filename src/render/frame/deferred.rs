@@ -344,7 +344,6 @@ fn interpolate_group<M: Mode, const LOBE: u8, S: Simd>(
         let (hit, bits) = Mask::equal(simd, tags, tag);
         let id = DepthKey::tag_id(tag);
         todo &= !bits;
-        let whole = bits == (1 << LANES) - 1;
         let tri = ctx.tri(id);
         // The varyings' planes along the row.
         let mut own = MaybeUninit::uninit();
@@ -355,7 +354,11 @@ fn interpolate_group<M: Mode, const LOBE: u8, S: Simd>(
             if skip_world && k < 3 {
                 continue;
             }
-            *slot = if whole { v } else { hit.select(simd, v, *slot) };
+            // Blended even where `hit` is every lane: a test for that
+            // (and the object's below, as selects) branched on how the
+            // group's triangles fall, which the predictor misses often
+            // (measured: 3-5 % of every frame, Zen 4).
+            *slot = hit.select(simd, v, *slot);
         }
         if ctx.faces {
             let f = ctx.face(id, tri);
@@ -363,11 +366,9 @@ fn interpolate_group<M: Mode, const LOBE: u8, S: Simd>(
                 *slot = hit.select(simd, F8::splat(x), *slot);
             }
         }
-        if g.object == NONE {
-            g.object = tri.object;
-        } else if g.object != tri.object {
-            g.one_object = false;
-        }
+        let first = g.object == NONE;
+        g.one_object &= first | (g.object == tri.object);
+        g.object = if first { tri.object } else { g.object };
     }
     g.var = var;
     if ctx.faces {
