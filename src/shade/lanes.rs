@@ -217,7 +217,8 @@ pub(crate) fn low_halves<S: Simd>(simd: S, rows: [&[u64; LANES / 2]; 2]) -> [u32
         return x86::low_halves(avx2, rows);
     }
     let _ = simd;
-    std::array::from_fn(|l| rows[l / 4][l % 4] as u32)
+    let half = LANES / 2;
+    std::array::from_fn(|l| rows[l / half][l % half] as u32)
 }
 
 /// Eight lanes of a mask, all ones or all zeros per lane.

@@ -429,7 +429,7 @@ impl AttrPlanes {
         }
         let _ = simd;
         let rows = s.map(|s| self.row(s));
-        let half = |k: usize| F8(std::array::from_fn(|l| rows[l / 4][k]));
+        let half = |k: usize| F8(std::array::from_fn(|l| rows[l / (LANES / 2)][k]));
         let inv = (half(D) + F8::splat(self.a[D]) * t).recip();
         std::array::from_fn(|k| (half(k) + F8::splat(self.a[k]) * t) * inv)
     }
