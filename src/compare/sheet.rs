@@ -3,6 +3,7 @@
 
 use super::{Comparison, ModeResult};
 use crate::render::Shading;
+use crate::report::grouped;
 use crate::report::sheet::{Column, ErrorMap, Inset, Sheet};
 
 /// Rounds up to 1, 2 or 5 times a power of ten (at least 4 levels), so the
@@ -15,19 +16,6 @@ fn nice_scale(x: f32) -> f32 {
         .map(|m| m * p)
         .find(|&v| v >= x)
         .unwrap_or(10.0 * p)
-}
-
-/// Thousands separators for counts.
-fn grouped(n: usize) -> String {
-    let s = n.to_string();
-    let mut out = String::new();
-    for (i, c) in s.chars().enumerate() {
-        if i > 0 && (s.len() - i).is_multiple_of(3) {
-            out.push(',');
-        }
-        out.push(c);
-    }
-    out
 }
 
 /// A peak ratio as the sheets show it: two decimals, "gone" at 0.
@@ -222,12 +210,10 @@ mod tests {
     use super::*;
 
     #[test]
-    fn scales_and_counts() {
+    fn scales() {
         assert_eq!(nice_scale(0.0), 5.0);
         assert_eq!(nice_scale(7.0), 10.0);
         assert_eq!(nice_scale(23.0), 50.0);
         assert_eq!(nice_scale(100.0), 100.0);
-        assert_eq!(grouped(1234567), "1,234,567");
-        assert_eq!(grouped(12), "12");
     }
 }

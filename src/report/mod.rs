@@ -15,3 +15,28 @@ pub mod sheet;
 pub(crate) mod text;
 
 pub use sheet::Sheet;
+
+/// A count with thousands separators (`1,234,567`), as the sheets and
+/// the command line show counts.
+pub fn grouped(n: usize) -> String {
+    let s = n.to_string();
+    let mut out = String::new();
+    for (i, c) in s.chars().enumerate() {
+        if i > 0 && (s.len() - i).is_multiple_of(3) {
+            out.push(',');
+        }
+        out.push(c);
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn counts_are_grouped_in_threes() {
+        assert_eq!(super::grouped(1234567), "1,234,567");
+        assert_eq!(super::grouped(123456), "123,456");
+        assert_eq!(super::grouped(12), "12");
+        assert_eq!(super::grouped(0), "0");
+    }
+}

@@ -105,19 +105,6 @@ fn describe(v: glam::DVec3) -> String {
     format!("({}, {}, {})", short(v.x), short(v.y), short(v.z))
 }
 
-/// Thousands separators for counts.
-fn grouped(n: usize) -> String {
-    let s = n.to_string();
-    let mut out = String::new();
-    for (i, c) in s.chars().enumerate() {
-        if i > 0 && (s.len() - i).is_multiple_of(3) {
-            out.push(',');
-        }
-        out.push(c);
-    }
-    out
-}
-
 /// One line describing a built scene's camera, lights and first material.
 pub(crate) fn scene_line(built: &BuiltScene, mesh_label: &str) -> String {
     let scene = &built.scene;

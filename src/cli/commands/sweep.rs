@@ -9,12 +9,11 @@ use shadelab::compare::metrics::Figures;
 use shadelab::compare::sweep::{default_sweep_modes, sweep, Keep, Sweep, SweepMesh};
 use shadelab::compare::timing::FrameCount;
 use shadelab::geometry::MeshSpec;
+use shadelab::report::grouped;
 use shadelab::scene::MeshCache;
 use shadelab::Shading;
 
-use super::{
-    grouped, options, parse_shading, prepare_out_dir, progress_bar, say, scene_line, write_all,
-};
+use super::{options, parse_shading, prepare_out_dir, progress_bar, say, scene_line, write_all};
 use crate::cli::args::SceneArgs;
 
 pub(super) const AFTER_HELP: &str = "Writes DIR/sweep.csv (one row per mesh x mode), DIR/sweep.png and DIR/sweep.svg\n(RMSE against frame time, log-log, the Pareto front ringed), and prints the cheapest\nmode and mesh for target RMSEs of 4, 2, 1 and 0.5 levels. Frame times are measured as\n`bench` measures them. OBJ series are measured against phong on their finest mesh.\nWith --tessellate N, every mesh is measured again tessellated N levels, as its own curve.\n\nExamples:\n  shadelab sweep\n  shadelab sweep --meshes icosphere:1,icosphere:2,icosphere:3,icosphere:4 --out ico\n  shadelab sweep --meshes torus:12x6,torus:24x12,torus:48x24,torus:96x48 --modes gouraud,phong\n  shadelab sweep --meshes sphere:4x2,sphere:8x4,sphere:16x8,sphere:32x16 --tessellate 2 --modes gouraud,phong\n  shadelab sweep --meshes sphere:8x4,sphere:32x16,sphere:128x64 --model-scale 1.5,1,0.5\n  shadelab sweep --meshes bun_zipper_res4.obj,bun_zipper_res3.obj,bun_zipper_res2.obj --eye 0,0.1,0.25 --target -0.02,0.1,0";
