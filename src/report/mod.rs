@@ -5,7 +5,8 @@
 //! ([`text`](self) is crate-private), the viridis colour map
 //! ([`colormap`]), and the drawing primitives of `canvas` (page colours,
 //! pixel-exact rectangles, panels, renders downscaled in linear light).
-//! Measuring belongs to [`crate::compare`]; this module only draws.
+//! Measuring belongs to [`crate::compare`]; this module only draws, and
+//! writes counts as people read them ([`grouped`]).
 
 pub(crate) mod canvas;
 pub mod colormap;

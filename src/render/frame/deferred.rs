@@ -354,10 +354,10 @@ fn interpolate_group<M: Mode, const LOBE: u8, S: Simd>(
             if skip_world && k < 3 {
                 continue;
             }
-            // Blended even where `hit` is every lane: a test for that
-            // (and the object's below, as selects) branched on how the
-            // group's triangles fall, which the predictor misses often
-            // (measured: 3-5 % of every frame, Zen 4).
+            // Blended even where `hit` is every lane, and the object
+            // below tracked by selects: branches on how a group's
+            // triangles fall were often missed, and each miss discarded
+            // the next groups' work under way (2-5 % of a frame, Zen 4).
             *slot = hit.select(simd, v, *slot);
         }
         if ctx.faces {
