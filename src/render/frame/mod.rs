@@ -182,6 +182,15 @@ impl Ctx<'_> {
         }
     }
 
+    /// The planes set up with triangle `tri` of chunk `ci`, if it has them
+    /// (small and [`late`](Tri::late) triangles have theirs computed where
+    /// they are read).
+    #[inline(always)]
+    fn stored_planes(&self, ci: usize, tri: &Tri) -> Option<&AttrPlanes> {
+        // NONE (`u32::MAX`) is past the end of every chunk's planes.
+        self.chunks[ci].attrs.get(tri.attr as usize)
+    }
+
     /// The varyings of triangle `id` as planes: those set up with it, or
     /// for a small or [`late`](Tri::late) triangle, the same computed now
     /// into `own` (a late one holds what they need). A plain
@@ -195,8 +204,8 @@ impl Ctx<'_> {
         tri: &Tri,
         own: &'s mut MaybeUninit<AttrPlanes>,
     ) -> &'s AttrPlanes {
-        if tri.attr != NONE {
-            &self.chunks[self.chunk_of(id)].attrs[tri.attr as usize]
+        if let Some(p) = self.stored_planes(self.chunk_of(id), tri) {
+            p
         } else {
             own.write(AttrPlanes::new_in(
                 simd,
@@ -758,7 +767,7 @@ fn band_body<S: Simd, M: Mode, const LOBE: u8>(
                 // and their first load there often missed the caches (5.7 %
                 // of a Phong frame's shading time, perf); asked for now,
                 // they are there when the band is shaded (1-3 %, Zen 4).
-                if let Some(p) = ctx.chunks[ci].attrs.get(tri.attr as usize) {
+                if let Some(p) = ctx.stored_planes(ci, tri) {
                     prefetch(p);
                 }
                 continue;
