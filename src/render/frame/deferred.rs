@@ -91,6 +91,29 @@ pub(super) fn shade_rows<M: Mode, const LOBE: u8, S: Simd>(
     shaded
 }
 
+/// Splits one row of a strip's pixels at the groups `first..last` of
+/// `[first, last, full]` (in groups of four columns) into the shaded
+/// middle and the short group's pixels past `full`, and fills the rest
+/// with the background (the short group's too, unless `short`).
+#[inline(always)]
+fn split_row(
+    o: &mut [u8],
+    [first, last, full]: [usize; 3],
+    short: bool,
+    background: [u8; 4],
+) -> (&mut [u8], &mut [u8]) {
+    const BYTES: usize = 4 * GROUP_COLUMNS;
+    let (o, rest) = o.split_at_mut(BYTES * full);
+    let (before, o) = o.split_at_mut(BYTES * first);
+    let (mid, after) = o.split_at_mut(BYTES * (last - first));
+    fill(before, background);
+    fill(after, background);
+    if !short {
+        fill(rest, background);
+    }
+    (mid, rest)
+}
+
 /// [`shade_rows`] on two rows (`outs`, `keys`) from row `y`: groups of
 /// four columns of each row, lane `l` in row `l / 4`. A last group of
 /// fewer columns takes clear keys for the missing ones, and their pixels
@@ -117,17 +140,15 @@ fn strip<M: Mode, const LOBE: u8, S: Simd>(
     let last = (columns[1] as usize / COLS + 1).clamp(first, groups);
     let (first_full, last_full) = (first.min(full), last.min(full));
     let short = last > full;
-    let mut outs = outs.map(|o| {
-        let (o, rest) = o.split_at_mut(4 * COLS * full);
-        let (before, o) = o.split_at_mut(4 * COLS * first_full);
-        let (mid, after) = o.split_at_mut(4 * COLS * (last_full - first_full));
-        fill(before, ctx.background);
-        fill(after, ctx.background);
-        if !short {
-            fill(rest, ctx.background);
-        }
-        (mid, rest)
-    });
+    // Not `outs.map`: `array::map` is a function of its own, compiled for
+    // the baseline ISA, and the background fill inside it then ran at 16
+    // bytes a store (6 % of a frame of (a) in perf).
+    let [o0, o1] = outs;
+    let split = [first_full, last_full, full];
+    let mut outs = [
+        split_row(o0, split, short, ctx.background),
+        split_row(o1, split, short, ctx.background),
+    ];
     let mut keys = keys.map(|k| {
         let (k, rest) = k.split_at_mut(COLS * full);
         (&mut k[COLS * first_full..COLS * last_full], rest)
