@@ -6,9 +6,11 @@ use crate::render::Shading;
 use crate::report::grouped;
 use crate::report::sheet::{Column, ErrorMap, Inset, Sheet};
 
-/// Rounds up to 1, 2 or 5 times a power of ten (at least 4 levels), so the
-/// colour bar has readable ticks.
-fn nice_scale(x: f32) -> f32 {
+/// The heat maps' scale for an error `x` in levels (the sheet passes the
+/// largest interior 99th percentile of its modes): rounded up to 1, 2 or 5
+/// times a power of ten, at least 5 levels, so the colour bar has readable
+/// ticks. The explore page scales its heat maps by the same rule.
+pub fn nice_scale(x: f32) -> f32 {
     let x = x.max(4.0);
     let p = 10f32.powf(x.log10().floor());
     [1.0, 2.0, 5.0, 10.0]

@@ -4,6 +4,9 @@ use std::path::PathBuf;
 
 use anyhow::Result;
 use clap::Args;
+use shadelab::compare::Comparison;
+use shadelab::report::sheet::Sheet;
+use shadelab::scene::file::BuiltScene;
 use shadelab::{compare, Shading};
 
 use super::{options, parse_shading, progress_bar, scene_line};
@@ -39,10 +42,10 @@ pub(super) fn run(a: CompareArgs) -> Result<()> {
     check_output(&a.output)?;
     let built = a.scene.build()?;
     let scene = &built.scene;
-    let modes = match &a.modes {
-        Some(m) => m.clone(),
-        None => compare::default_modes(scene),
-    };
+    let modes = a
+        .modes
+        .clone()
+        .unwrap_or_else(|| compare::default_modes(scene));
     let opts = options(&built, Shading::Phong, a.threads);
     let bar = progress_bar(a.quiet, "compare");
     let result = compare::compare_with_progress(scene, &opts, &modes, |done, total| {
@@ -50,22 +53,28 @@ pub(super) fn run(a: CompareArgs) -> Result<()> {
         bar.set_position(done as u64);
     })?;
     bar.finish_and_clear();
-    let label = SceneArgs::mesh_label(&built);
+    let sheet = sheet_of(&built, &result, opts.thread_count());
+    let image = shadelab::report::sheet::draw(&sheet)?;
+    image.save_png(&a.output)?;
+    Ok(())
+}
+
+/// The sheet of `shadelab compare` for a finished comparison of `built`,
+/// timed on `threads` threads: its title and notes name the scene and how
+/// the frames were timed. The explore page's sheet download is this one.
+pub(crate) fn sheet_of(built: &BuiltScene, result: &Comparison, threads: usize) -> Sheet {
+    let label = SceneArgs::mesh_label(built);
     let notes = vec![
-        format!("Scene: {}.", scene_line(&built, &label)),
+        format!("Scene: {}.", scene_line(built, &label)),
         format!(
-            "Frame times: median of {} frames (after {} untimed) on {} thread(s), this machine, this run; the reference: one frame.",
+            "Frame times: median of {} frames (after {} untimed) on {threads} thread(s), this machine, this run; the reference: one frame.",
             compare::COMPARE_FRAMES.frames,
             compare::COMPARE_FRAMES.warmup,
-            opts.thread_count()
         ),
     ];
     let title = format!(
         "shadelab compare: {label} at {}x{}",
         built.width, built.height
     );
-    let sheet = compare::sheet::sheet(&result, title, notes);
-    let image = shadelab::report::sheet::draw(&sheet)?;
-    image.save_png(&a.output)?;
-    Ok(())
+    compare::sheet::sheet(result, title, notes)
 }

@@ -18,6 +18,8 @@ use clap::{Parser, Subcommand};
 use shadelab::scene::file::BuiltScene;
 use shadelab::{RenderOptions, Shading};
 
+pub(crate) use compare::sheet_of;
+
 /// shadelab: compare flat, Gouraud, Phong and exact shading against a ray-cast reference.
 #[derive(Debug, Parser)]
 #[command(name = "shadelab", version, about, propagate_version = true)]

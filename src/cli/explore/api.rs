@@ -24,6 +24,7 @@ use clap::Parser;
 use serde_json::{json, Map, Value};
 use shadelab::compare::measure::{is_analytic, measure, Reference};
 use shadelab::compare::metrics::Figures;
+use shadelab::compare::sheet::nice_scale;
 use shadelab::compare::timing::FrameCount;
 use shadelab::error::escape;
 use shadelab::geometry::MeshSpec;
@@ -34,7 +35,7 @@ use shadelab::{compare, Shading};
 use super::http::Response;
 use super::pool::{Lane, Work, Worker};
 use crate::cli::args::{parse_finite, SceneArgs};
-use crate::cli::commands::{options, parse_shading, scene_line};
+use crate::cli::commands::{options, parse_shading, sheet_of};
 
 /// The largest width or height the API renders: 1024 pixels.
 pub const MAX_SIDE: u32 = 1024;
@@ -525,10 +526,10 @@ impl Request {
     /// The modes to measure: those asked, else every raster mode the
     /// scene has; never the reference's own mode (as in `compare`).
     fn modes(&self, built: &BuiltScene, reference: Shading) -> Result<Vec<Shading>, ApiError> {
-        let asked = match &self.modes {
-            Some(m) => m.clone(),
-            None => compare::default_modes(&built.scene),
-        };
+        let asked = self
+            .modes
+            .clone()
+            .unwrap_or_else(|| compare::default_modes(&built.scene));
         compare::check_modes(&built.scene, &asked).map_err(lib)?;
         let mut out = Vec::new();
         for m in asked {
@@ -625,28 +626,13 @@ impl Request {
     fn sheet(&self, shared: &Shared) -> Result<Response, ApiError> {
         let built = self.build(shared)?;
         let scene = &built.scene;
-        let modes = match &self.modes {
-            Some(m) => m.clone(),
-            None => compare::default_modes(scene),
-        };
+        let modes = self
+            .modes
+            .clone()
+            .unwrap_or_else(|| compare::default_modes(scene));
         let opts = options(&built, Shading::Phong, shared.slow_threads);
         let result = compare::compare(scene, &opts, &modes).map_err(lib)?;
-        let label = SceneArgs::mesh_label(&built);
-        // The notes of `shadelab compare`'s sheet.
-        let notes = vec![
-            format!("Scene: {}.", scene_line(&built, &label)),
-            format!(
-                "Frame times: median of {} frames (after {} untimed) on {} thread(s), this machine, this run; the reference: one frame.",
-                compare::COMPARE_FRAMES.frames,
-                compare::COMPARE_FRAMES.warmup,
-                opts.thread_count()
-            ),
-        ];
-        let title = format!(
-            "shadelab compare: {label} at {}x{}",
-            built.width, built.height
-        );
-        let sheet = compare::sheet::sheet(&result, title, notes);
+        let sheet = sheet_of(&built, &result, opts.thread_count());
         let image = shadelab::report::sheet::draw(&sheet).map_err(lib)?;
         let png = image.to_png().map_err(lib)?;
         Ok(Response::new(200, "image/png", png)
@@ -656,20 +642,6 @@ impl Request {
             )
             .with("Cache-Control", "no-store"))
     }
-}
-
-/// `compare`'s heat-map scale for the largest interior 99th percentile
-/// of the modes shown: rounded up to 1, 2 or 5 times a power of ten, at
-/// least 5 levels. (`compare::sheet` has the same rule; a test holds the
-/// two together.)
-pub fn nice_scale(x: f32) -> f32 {
-    let x = x.max(4.0);
-    let p = 10f32.powf(x.log10().floor());
-    [1.0, 2.0, 5.0, 10.0]
-        .into_iter()
-        .map(|m| m * p)
-        .find(|&v| v >= x)
-        .unwrap_or(10.0 * p)
 }
 
 /// The heat map as `compare` colours it: viridis of level / scale,
