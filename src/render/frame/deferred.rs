@@ -231,7 +231,7 @@ pub(super) fn interpolate<M: Mode>(ctx: &Ctx, id: u32, tri: &Tri, x: i32, y: i32
     // Forward shading, which sets up every triangle whole.
     debug_assert!(!tri.late);
     let lanes = ctx
-        .planes(Portable, id, tri, &mut MaybeUninit::uninit())
+        .planes(Portable, ctx.chunk_of(id), tri, &mut MaybeUninit::uninit())
         .at(tri, x, y);
     let mut var: Varyings = [0.0; MAX_VARYINGS];
     var[..M::NVAR].copy_from_slice(&lanes[..M::NVAR]);
@@ -249,7 +249,7 @@ pub(super) fn shade_one<M: Mode, const LOBE: u8>(
 ) -> [u8; 4] {
     let v = interpolate::<M>(ctx, id, tri, x, y);
     let f = if ctx.faces {
-        ctx.face(id, tri)
+        ctx.face(ctx.chunk_of(id), tri)
     } else {
         Vec3::ZERO
     };
@@ -365,10 +365,12 @@ fn interpolate_group<M: Mode, const LOBE: u8, S: Simd>(
         let (hit, bits) = Mask::equal(simd, tags, tag);
         let id = DepthKey::tag_id(tag);
         todo &= !bits;
-        let tri = ctx.tri(id);
+        // The chunk found once for the triangle, its planes and its face.
+        let ci = ctx.chunk_of(id);
+        let tri = ctx.tri_in(ci, id);
         // The varyings' planes along the row.
         let mut own = MaybeUninit::uninit();
-        let p = ctx.planes(simd, id, tri, &mut own);
+        let p = ctx.planes(simd, ci, tri, &mut own);
         let t = F8(offsets.map(|l| (xf + l) + 0.5 - tri.x0));
         let lanes = p.lanes(simd, sy.map(|s| s - tri.y0), t);
         for (k, (slot, v)) in var.iter_mut().zip(lanes).enumerate().take(M::NVAR) {
@@ -382,7 +384,7 @@ fn interpolate_group<M: Mode, const LOBE: u8, S: Simd>(
             *slot = hit.select(simd, v, *slot);
         }
         if ctx.faces {
-            let f = ctx.face(id, tri);
+            let f = ctx.face(ci, tri);
             for (slot, x) in face.iter_mut().zip([f.x, f.y, f.z]) {
                 *slot = hit.select(simd, F8::splat(x), *slot);
             }

@@ -152,8 +152,15 @@ impl Ctx<'_> {
 
     #[inline(always)]
     fn tri(&self, id: u32) -> &Tri {
-        let c = self.chunk_of(id);
-        &self.chunks[c].tris[id as usize - c * CHUNK]
+        self.tri_in(self.chunk_of(id), id)
+    }
+
+    /// Triangle `id` of chunk `ci` (its [`chunk_of`](Self::chunk_of)):
+    /// for a caller that also reads the chunk's planes or faces, which
+    /// then finds the chunk once.
+    #[inline(always)]
+    fn tri_in(&self, ci: usize, id: u32) -> &Tri {
+        &self.chunks[ci].tris[id as usize - ci * CHUNK]
     }
 
     /// The triangles of chunk `ci` binned to band `b`, with their ids,
@@ -191,20 +198,20 @@ impl Ctx<'_> {
         self.chunks[ci].attrs.get(tri.attr as usize)
     }
 
-    /// The varyings of triangle `id` as planes: those set up with it, or
-    /// for a small or [`late`](Tri::late) triangle, the same computed now
-    /// into `own` (a late one holds what they need). A plain
-    /// reference either way: through a `Cow`, the compiler tested which
-    /// one it held again at every lane it read.
+    /// The varyings of triangle `tri` of chunk `ci` as planes: those set
+    /// up with it, or for a small or [`late`](Tri::late) triangle, the
+    /// same computed now into `own` (a late one holds what they need). A
+    /// plain reference either way: through a `Cow`, the compiler tested
+    /// which one it held again at every lane it read.
     #[inline(always)]
     fn planes<'s, S: Simd>(
         &'s self,
         simd: S,
-        id: u32,
+        ci: usize,
         tri: &Tri,
         own: &'s mut MaybeUninit<AttrPlanes>,
     ) -> &'s AttrPlanes {
-        if let Some(p) = self.stored_planes(self.chunk_of(id), tri) {
+        if let Some(p) = self.stored_planes(ci, tri) {
             p
         } else {
             own.write(AttrPlanes::new_in(
@@ -215,9 +222,10 @@ impl Ctx<'_> {
         }
     }
 
+    /// The geometric normal of triangle `tri` of chunk `ci`.
     #[inline(always)]
-    fn face(&self, id: u32, tri: &Tri) -> Vec3 {
-        self.chunks[self.chunk_of(id)].faces[tri.face as usize]
+    fn face(&self, ci: usize, tri: &Tri) -> Vec3 {
+        self.chunks[ci].faces[tri.face as usize]
     }
 }
 
