@@ -302,7 +302,9 @@ struct Interpolated {
     tags: [u32; LANES],
     /// All ones in lanes that show no triangle.
     empty: [u32; LANES],
-    /// The object of the first triangle, [`NONE`] if no lane is covered.
+    /// The object the covered lanes show, where they show one
+    /// ([`one_object`](Self::one_object)); else some value other than
+    /// [`NONE`]. [`NONE`] if no lane is covered.
     object: u32,
     /// Whether every covered lane shows that object.
     one_object: bool,
@@ -360,6 +362,10 @@ fn interpolate_group<M: Mode, const LOBE: u8, S: Simd>(
     // Without a specular lobe under directional lights the position is
     // not read: it stays 0.
     let skip_world = LOBE == lobe::NONE && M::WORLD_FIRST && ctx.skip_world;
+    // The objects of the group's triangles folded by `&` and by `|`: two
+    // operations a triangle, in registers, where tracking the first
+    // object and comparing with it took seven and two stores.
+    let (mut all, mut any) = (u32::MAX, 0);
     while todo != 0 {
         let tag = tags[todo.trailing_zeros() as usize];
         let (hit, bits) = Mask::equal(simd, tags, tag);
@@ -389,10 +395,11 @@ fn interpolate_group<M: Mode, const LOBE: u8, S: Simd>(
                 *slot = hit.select(simd, F8::splat(x), *slot);
             }
         }
-        let first = g.object == NONE;
-        g.one_object &= first | (g.object == tri.object);
-        g.object = if first { tri.object } else { g.object };
+        (all, any) = (all & tri.object, any | tri.object);
     }
+    // One object exactly where the two folds agree. Where they do not,
+    // `all` is still not NONE: it is at most some object's index.
+    (g.object, g.one_object) = (all, all == any);
     g.var = var;
     if ctx.faces {
         g.face = face;
