@@ -363,8 +363,8 @@ fn interpolate_group<M: Mode, const LOBE: u8, S: Simd>(
     // not read: it stays 0.
     let skip_world = LOBE == lobe::NONE && M::WORLD_FIRST && ctx.skip_world;
     // The objects of the group's triangles folded by `&` and by `|`: two
-    // operations a triangle, in registers, where tracking the first
-    // object and comparing with it took seven and two stores.
+    // operations a triangle, in registers. Tracking the first object and
+    // comparing each next one with it took seven, and two stores.
     let (mut all, mut any) = (u32::MAX, 0);
     while todo != 0 {
         let tag = tags[todo.trailing_zeros() as usize];
