@@ -190,8 +190,8 @@ impl Ctx<'_> {
     }
 
     /// The planes set up with triangle `tri` of chunk `ci`, if it has them
-    /// (small and [`late`](Tri::late) triangles have theirs computed where
-    /// they are read).
+    /// ([`late`](Tri::late) triangles have theirs computed where they are
+    /// read).
     #[inline(always)]
     fn stored_planes(&self, ci: usize, tri: &Tri) -> Option<&AttrPlanes> {
         // NONE (`u32::MAX`) is past the end of every chunk's planes.
@@ -199,8 +199,8 @@ impl Ctx<'_> {
     }
 
     /// The varyings of triangle `tri` of chunk `ci` as planes: those set
-    /// up with it, or for a small or [`late`](Tri::late) triangle, the
-    /// same computed now into `own` (a late one holds what they need). A
+    /// up with it, or for a [`late`](Tri::late) triangle, the same computed
+    /// now into `own` (a late one holds what they need). A
     /// plain reference either way: through a `Cow`, the compiler tested
     /// which one it held again at every lane it read.
     #[inline(always)]
@@ -564,7 +564,7 @@ pub(crate) fn draw<M: Mode>(
                 continue;
             }
             let at = stage.placement(clip_base, oi as usize, u);
-            buf.chunks[last].push(&at, s, sub, face, &buf.verts);
+            buf.chunks[last].push(crate::simd::Portable, &at, s, sub, face, &buf.verts);
         }
     }
 

@@ -18,7 +18,7 @@ use crate::render::Cull;
 use crate::scene::Scene;
 use crate::shade::lanes::{Real, F8, LANES};
 use crate::shade::Lighting;
-use crate::simd::{builds, Build, Portable, Simd};
+use crate::simd::{builds, Build, Simd};
 
 /// Per-vertex window data, computed once per vertex.
 #[derive(Clone, Copy, Default)]
@@ -41,8 +41,9 @@ pub(super) struct Tri {
     /// Vertex indices in the setup's canonical order.
     pub(super) v: [u32; 3],
     pub(super) inv_w: [f32; 3],
-    /// Index of its [`AttrPlanes`] in the chunk, or [`NONE`] for a small
-    /// triangle, whose planes are computed where it is shaded.
+    /// Index of its [`AttrPlanes`] in the chunk, or [`NONE`] for a
+    /// [`late`](Tri::late) triangle, whose planes are computed where it is
+    /// shaded.
     pub(super) attr: u32,
     /// Depth plane ([`DepthKey`]'s depth): z = z0 + zx·(x − x0) +
     /// zy·(y − y0), pixel units.
@@ -145,14 +146,15 @@ impl Chunk {
             size,
         };
         self.reset(size.1.div_ceil(BAND_ROWS as u32) as usize);
-        self.push(&at, screen, [0, 1, 2], 0, verts);
+        self.push(crate::simd::Portable, &at, screen, [0, 1, 2], 0, verts);
         self.tris.first().map(|tri| (screen, tri))
     }
 
     /// Sets up one (sub)triangle of the vertices `v` of `verts` and bins it.
     #[inline(always)]
-    pub(super) fn push(
+    pub(super) fn push<S: Simd>(
         &mut self,
+        simd: S,
         at: &Placement,
         screen: [Screen; 3],
         v: [u32; 3],
@@ -196,12 +198,13 @@ impl Chunk {
         }
         let mut tri = Tri::new(bbox, v, s, object, face);
         bin(&mut self.bins, &mut self.columns, id, bbox);
-        let [bx0, by0, bx1, by1] = bbox;
-        if (bx1 - bx0 + 1) * (by1 - by0 + 1) >= PLANES_MIN_BOX {
-            tri.attr = self.attrs.len() as u32;
-            let vars = v.map(|i| &verts[i as usize].var);
-            self.attrs.push(AttrPlanes::new(&tri, vars));
-        }
+        // Every whole triangle's planes, however small (see `AttrPlanes`).
+        tri.attr = self.attrs.len() as u32;
+        self.attrs.push(AttrPlanes::new_in(
+            simd,
+            &tri,
+            v.map(|i| &verts[i as usize].var),
+        ));
         self.tris.push(tri);
     }
 }
@@ -328,6 +331,13 @@ impl Tri {
 /// vertices' w) are linear on screen. A varying at a pixel is `Nₖ / D`: a
 /// few operations per varying and pixel instead of barycentrics and a sum
 /// over vertices.
+///
+/// Every whole triangle gets its planes at setup, however small. Computed
+/// instead where shaded, for triangles of under 24 pixels of box, a
+/// triangle of a pixel or two had them computed again by each group of
+/// eight pixels that shows it, from vertices the shading's loads missed:
+/// at setup, the 1M-triangle sphere at 1080p runs 5 % faster and the
+/// 69k-triangle bunny at 512² 4 to 8 % (1 thread, least frames).
 #[derive(Clone, Copy, Debug)]
 #[repr(C, align(32))]
 pub(super) struct AttrPlanes {
@@ -335,15 +345,6 @@ pub(super) struct AttrPlanes {
     pub(super) b: [f32; LANES],
     pub(super) c: [f32; LANES],
 }
-
-/// Triangles whose pixel box holds at least this many pixels get their
-/// [`AttrPlanes`] at setup. Smaller ones, seen by one or two groups of
-/// eight pixels if at all, get them computed (the same way, so the same
-/// bits) each time they are shaded. Measured, 1 thread: planes at setup
-/// for every triangle cost the 69k-triangle bunny at 512² (2 pixels per
-/// triangle) a quarter more time; planes computed at every use cost the
-/// 65k-triangle sphere at 1080p (40 pixels per triangle) a fifth more.
-pub(super) const PLANES_MIN_BOX: i32 = 24;
 
 /// The lane of [`AttrPlanes`] that holds the weight `D`.
 pub(super) const D: usize = LANES - 1;
@@ -356,18 +357,13 @@ impl AttrPlanes {
     /// edge 0 is twice the area `2A`, so `c` is exactly its varyings (and
     /// 1 for `D`), and the slopes are `Σ eᵢ′·vᵢ/wᵢ` over `2A/w₀` (`eᵢ′` the
     /// edge's slope in x or y): eight-lane arithmetic over the varyings and
-    /// one division.
-    #[inline(always)]
-    pub(super) fn new(tri: &Tri, vars: [&Varyings; 3]) -> Self {
-        Self::new_in(Portable, tri, vars)
-    }
-
-    /// [`new`](Self::new) in the given build: with AVX2 (which `simd`
-    /// proves), each plane is built in one register and stored whole. The
-    /// shading computes small triangles' planes and reads them back at
-    /// once, and the compiler's rendering stored them in pieces, which a
-    /// whole read cannot take from the store queue (a stall per triangle:
-    /// an eighth of the shading's samples on the 1M sphere).
+    /// one division. With AVX2 (which `simd` proves), each plane is built
+    /// in one register and stored whole: the shading computes a late
+    /// triangle's planes and reads them back at once, and the compiler's
+    /// rendering stored them in pieces, which a whole read cannot take from
+    /// the store queue (a stall per triangle: an eighth of the shading's
+    /// samples on the 1M sphere, when small triangles had theirs computed
+    /// there too).
     #[inline(always)]
     pub(super) fn new_in<S: Simd>(simd: S, tri: &Tri, vars: [&Varyings; 3]) -> Self {
         #[cfg(target_arch = "x86_64")]
@@ -800,14 +796,14 @@ pub(super) struct SetupJob<'a> {
 builds! {
     /// The triangle stage of one chunk: reject, set up, bin (and list the
     /// triangles that need clipping).
-    fn triangles [M: Mode] [M] (_simd)
+    fn triangles [M: Mode] [M] (simd)
     (job: &SetupJob, chunk: &mut Chunk) {
-        triangles_body::<M>(job, chunk)
+        triangles_body::<M, _>(simd, job, chunk)
     }
 }
 
 #[inline(always)]
-fn triangles_body<M: Mode>(job: &SetupJob, chunk: &mut Chunk) {
+fn triangles_body<M: Mode, S: Simd>(simd: S, job: &SetupJob, chunk: &mut Chunk) {
     if job.at.cull != Cull::Back {
         for (k, t) in job.tris.iter().enumerate() {
             let v = t.map(|i| i + job.base);
@@ -815,7 +811,7 @@ fn triangles_body<M: Mode>(job: &SetupJob, chunk: &mut Chunk) {
             if listed_for_clipping(job, chunk, k, s.each_ref()) {
                 continue;
             }
-            set_up(job, chunk, &job.at, s, v);
+            set_up(simd, job, chunk, &job.at, s, v);
         }
         return;
     }
@@ -864,7 +860,7 @@ fn triangles_body<M: Mode>(job: &SetupJob, chunk: &mut Chunk) {
     for &k in &kept[..n] {
         let v = job.tris[k as usize].map(|i| i + job.base);
         let s = v.map(|i| job.screen[i as usize]);
-        set_up(job, chunk, &at, s, v);
+        set_up(simd, job, chunk, &at, s, v);
     }
 }
 
@@ -891,20 +887,28 @@ fn facing(p: [I64Vec2; 3], mirrored: bool) -> bool {
 /// Sets up and bins one triangle that needs no clipping (with its
 /// geometric normal where the frame keeps them).
 #[inline(always)]
-fn set_up(job: &SetupJob, chunk: &mut Chunk, at: &Placement, s: [Screen; 3], v: [u32; 3]) {
+fn set_up<S: Simd>(
+    simd: S,
+    job: &SetupJob,
+    chunk: &mut Chunk,
+    at: &Placement,
+    s: [Screen; 3],
+    v: [u32; 3],
+) {
     let face = if job.faces {
         chunk.faces.push(face_normal(job.verts, v, job.at.mirrored));
         chunk.faces.len() as u32 - 1
     } else {
         0
     };
-    chunk.push(at, s, v, face, job.verts);
+    chunk.push(simd, at, s, v, face, job.verts);
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::raster::SUBPIXEL_ONE;
+    use crate::simd::Portable;
 
     /// Three vertices anywhere in the view volume, at w from 0.3 to 4.3,
     /// with varyings in [−2, 2].
@@ -1011,7 +1015,7 @@ mod tests {
             };
             tested += 1;
             let vars = tri.v.map(|i| &verts[i as usize].var);
-            let p = AttrPlanes::new(tri, vars);
+            let p = AttrPlanes::new_in(Portable, tri, vars);
             assert_eq!(&p.c[..MAX_VARYINGS], &vars[0][..]);
             assert_eq!(p.c[D], 1.0);
             // The oracle, from the snapped window positions.
@@ -1070,7 +1074,7 @@ mod tests {
                 continue;
             };
             let vars = tri.v.map(|i| &verts[i as usize].var);
-            let p = AttrPlanes::new(tri, vars);
+            let p = AttrPlanes::new_in(Portable, tri, vars);
             for build in [Build::Portable, Build::detect()] {
                 let q = AttrPlanes::new_in(build, tri, vars);
                 let bits = |p: &AttrPlanes| [p.a, p.b, p.c].map(|l| l.map(f32::to_bits));
