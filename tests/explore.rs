@@ -7,17 +7,19 @@
 #[path = "../src/cli/mod.rs"]
 #[allow(dead_code, unused_imports)]
 mod cli;
+mod common;
 #[path = "browser/http.rs"]
 mod http;
 
 use std::io::{Read, Write};
 use std::net::{SocketAddr, TcpStream};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Command, Stdio};
 use std::time::Duration;
 
 use cli::args::SceneArgs;
 use cli::explore::{Config, Server};
+use common::exe::{bin, temp_dir};
 use http::{get, raw, request, Reply};
 use shadelab::{compare, RenderOptions, Shading};
 
@@ -34,19 +36,8 @@ fn server() -> Server {
     start(Config::default())
 }
 
-fn temp_dir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("shadelab-explore-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
-
 fn png(bytes: &[u8]) -> image::RgbaImage {
     image::load_from_memory(bytes).expect("a PNG").to_rgba8()
-}
-
-fn bin() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_shadelab"))
 }
 
 /// `key=value` pairs as CLI flags (`--key=value`, as the server passes them).

@@ -4,6 +4,8 @@
 
 #![allow(dead_code)]
 
+pub mod exe;
+
 use glam::DVec3;
 
 /// The linear value of an sRGB byte (the inverse transfer function).
