@@ -37,7 +37,7 @@ use crate::scene::Scene;
 use crate::shade::equation::lobe;
 use crate::shade::lanes::LANES;
 use crate::shade::{encode_srgb8, encoder, Encoder, Lighting};
-use crate::simd::{builds, prefetch, Build, Simd};
+use crate::simd::{builds, prefetch, Build, Portable, Simd};
 
 /// How many triangles of a bin ahead the band loops prefetch.
 const PREFETCH: usize = 8;
@@ -564,7 +564,9 @@ pub(crate) fn draw<M: Mode>(
                 continue;
             }
             let at = stage.placement(clip_base, oi as usize, u);
-            buf.chunks[last].push(crate::simd::Portable, &at, s, sub, face, &buf.verts);
+            // The portable planes: clipped triangles are few, and this
+            // path runs outside the frame's build.
+            buf.chunks[last].push(Portable, &at, s, sub, face, &buf.verts);
         }
     }
 
