@@ -8,7 +8,7 @@
 
 mod common;
 
-use common::{maximize_on_sphere, project, srgb_to_linear};
+use common::{highlight, maximize_on_sphere, project};
 use glam::{DAffine3, DVec3};
 use shadelab::geometry::MeshSpec;
 use shadelab::{Light, Material, Object, RenderOptions, Renderer, Scene, Shading};
@@ -38,25 +38,6 @@ fn specular(shininess: f32) -> Material {
         shininess,
         ..Material::default()
     }
-}
-
-/// The centroid of the pixels at or above 3/4 of the brightest.
-fn centroid(img: &shadelab::Image) -> Option<(f64, f64)> {
-    let lin: Vec<f64> = img
-        .as_rgba()
-        .chunks(4)
-        .map(|p| srgb_to_linear(p[1]))
-        .collect();
-    let peak = lin.iter().cloned().fold(0.0, f64::max);
-    let (mut sx, mut sy, mut sw) = (0.0, 0.0, 0.0);
-    for (i, &v) in lin.iter().enumerate() {
-        if v >= 0.75 * peak && v > 0.0 {
-            sx += v * ((i as u32 % W) as f64 + 0.5);
-            sy += v * ((i as u32 / W) as f64 + 0.5);
-            sw += v;
-        }
-    }
-    (sw > 0.0).then(|| (sx / sw, sy / sw))
 }
 
 /// The analytic Phong highlight on the unit sphere, projected.
@@ -100,7 +81,7 @@ fn the_highlight_lands_on_the_analytic_one_even_on_a_coarse_sphere() {
         let mut off = Vec::new();
         for mode in [Shading::ExactHit, Shading::Phong, Shading::Exact] {
             let img = r.render(&s, &RenderOptions::new(W, W, mode)).unwrap();
-            let got = centroid(&img).expect("a highlight");
+            let got = highlight(&img).0.expect("a highlight");
             off.push(dist(got, want));
         }
         eprintln!(

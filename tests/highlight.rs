@@ -8,7 +8,7 @@
 
 mod common;
 
-use common::{maximize_on_sphere, project, srgb_to_linear};
+use common::{highlight, maximize_on_sphere, project};
 use glam::{DAffine3, DVec3};
 use shadelab::geometry::uv_sphere;
 use shadelab::{Light, Material, Object, RenderOptions, Renderer, Scene, Shading, SpecularModel};
@@ -79,33 +79,13 @@ struct Measured {
     peak: f64,
 }
 
-/// Renders and measures the highlight: the intensity-weighted centroid of
-/// the pixels at or above 3/4 of the brightest one. (A tight threshold keeps
-/// the estimate close to the peak: the lobe is foreshortened on screen, so
-/// the centroid of its wide tails drifts away from the peak.)
+/// Renders and measures the highlight ([`common::highlight`]).
 fn measure(mesh: &str, shading: Shading, c: &Case) -> Measured {
     let img = Renderer::new()
         .render(&scene(mesh, c), &RenderOptions::new(W, W, shading))
         .unwrap();
-    let lin: Vec<f64> = img
-        .as_rgba()
-        .chunks(4)
-        .map(|p| srgb_to_linear(p[1]))
-        .collect();
-    let peak = lin.iter().cloned().fold(0.0, f64::max);
-    let (mut sx, mut sy, mut sw) = (0.0, 0.0, 0.0);
-    for (i, &v) in lin.iter().enumerate() {
-        if v >= 0.75 * peak && v > 0.0 {
-            let (x, y) = ((i as u32 % W) as f64 + 0.5, (i as u32 / W) as f64 + 0.5);
-            sx += v * x;
-            sy += v * y;
-            sw += v;
-        }
-    }
-    Measured {
-        centroid: (sw > 0.0).then(|| (sx / sw, sy / sw)),
-        peak,
-    }
+    let (centroid, peak) = highlight(&img);
+    Measured { centroid, peak }
 }
 
 fn dist(a: (f64, f64), b: (f64, f64)) -> f64 {

@@ -16,6 +16,7 @@ use std::process::{Command, Output, Stdio};
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::{Duration, Instant};
 
+use common::shared_meshes;
 use glam::DVec3;
 use shadelab::geometry::{
     load_obj, parse_obj, MeshSpec, MAX_OBJ_BYTES, MAX_TRIANGLES, MAX_VERTICES,
@@ -219,25 +220,6 @@ fn scene_arg(path: &Path) -> [&std::ffi::OsStr; 2] {
 /// Whether any pixel differs from the black background.
 fn lit(img: &image::RgbaImage) -> usize {
     img.pixels().filter(|p| p.0[..3] != [0, 0, 0]).count()
-}
-
-/// `../shared/meshes` (or the folder `SHADELAB_MESHES` names, for a
-/// checkout elsewhere), or `None`, saying so, where it is not present: CI
-/// clones may not have it.
-fn shared_meshes() -> Option<PathBuf> {
-    let dir = match std::env::var_os("SHADELAB_MESHES") {
-        Some(d) => PathBuf::from(d),
-        None => Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/meshes"),
-    };
-    if dir.is_dir() {
-        Some(dir)
-    } else {
-        eprintln!(
-            "skipping the shared mesh corpus: {} does not exist (set SHADELAB_MESHES to its folder)",
-            dir.display()
-        );
-        None
-    }
 }
 
 fn files_under(dir: &Path, out: &mut Vec<PathBuf>) {

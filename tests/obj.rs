@@ -1,9 +1,12 @@
 //! Integration tests for the OBJ loader: small files written to a temporary
 //! folder, the real models and the hostile corpus under `../shared/meshes`.
 
-use std::path::{Path, PathBuf};
+mod common;
+
+use std::path::PathBuf;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
+use common::shared_meshes;
 use glam::Vec3;
 use shadelab::geometry::{load_obj, Mesh, MeshSpec};
 use shadelab::Error;
@@ -645,25 +648,6 @@ fn mesh_is_named_by_file_and_loads_through_mesh_spec() {
     assert_eq!(mesh.name(), "bunny.obj");
     assert_eq!(mesh.triangles().len(), 2);
     assert_eq!(load_obj(&path).expect("load").name(), "bunny.obj");
-}
-
-/// `../shared/meshes` (or the folder `SHADELAB_MESHES` names, for a
-/// checkout elsewhere), or `None`, saying so, where it is not present: CI
-/// clones may not have it.
-fn shared_meshes() -> Option<PathBuf> {
-    let dir = match std::env::var_os("SHADELAB_MESHES") {
-        Some(d) => PathBuf::from(d),
-        None => Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/meshes"),
-    };
-    if dir.is_dir() {
-        Some(dir)
-    } else {
-        eprintln!(
-            "skipping the shared mesh corpus: {} does not exist (set SHADELAB_MESHES to its folder)",
-            dir.display()
-        );
-        None
-    }
 }
 
 #[test]

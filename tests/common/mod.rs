@@ -6,6 +6,8 @@
 
 pub mod exe;
 
+use std::path::{Path, PathBuf};
+
 use glam::DVec3;
 
 /// The linear value of an sRGB byte (the inverse transfer function).
@@ -107,4 +109,49 @@ pub fn proptest_config(default: u32) -> proptest::test_runner::Config {
         failure_persistence: None,
         ..proptest::test_runner::Config::default()
     }
+}
+
+/// `../shared/meshes` (or the folder `SHADELAB_MESHES` names, for a
+/// checkout elsewhere), or `None`, saying so, where it is not present: CI
+/// clones may not have it.
+pub fn shared_meshes() -> Option<PathBuf> {
+    let dir = match std::env::var_os("SHADELAB_MESHES") {
+        Some(d) => PathBuf::from(d),
+        None => Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/meshes"),
+    };
+    if dir.is_dir() {
+        Some(dir)
+    } else {
+        eprintln!(
+            "skipping the shared mesh corpus: {} does not exist (set SHADELAB_MESHES to its folder)",
+            dir.display()
+        );
+        None
+    }
+}
+
+/// A rendered highlight: the intensity-weighted centroid (window
+/// coordinates, pixel centres at +0.5) of the pixels whose green channel,
+/// decoded to linear, is at or above 3/4 of the brightest, and that
+/// brightest value. The centroid is `None` when no pixel is lit. (A tight
+/// threshold keeps the estimate close to the peak: the lobe is
+/// foreshortened on screen, so the centroid of its wide tails drifts away
+/// from the peak.)
+pub fn highlight(img: &shadelab::Image) -> (Option<(f64, f64)>, f64) {
+    let w = img.width();
+    let lin: Vec<f64> = img
+        .as_rgba()
+        .chunks(4)
+        .map(|p| srgb_to_linear(p[1]))
+        .collect();
+    let peak = lin.iter().cloned().fold(0.0, f64::max);
+    let (mut sx, mut sy, mut sw) = (0.0, 0.0, 0.0);
+    for (i, &v) in lin.iter().enumerate() {
+        if v >= 0.75 * peak && v > 0.0 {
+            sx += v * ((i as u32 % w) as f64 + 0.5);
+            sy += v * ((i as u32 / w) as f64 + 0.5);
+            sw += v;
+        }
+    }
+    ((sw > 0.0).then(|| (sx / sw, sy / sw)), peak)
 }
