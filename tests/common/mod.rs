@@ -1,6 +1,7 @@
 //! Helpers shared by the integration tests: independent re-derivations of
-//! the conventions (projection, sRGB decoding), not calls into the code
-//! under test.
+//! the conventions (projection, sRGB decoding, a highlight's centroid), not
+//! calls into the code under test; where the shared mesh corpus is; and
+//! running the binary ([`exe`]).
 
 #![allow(dead_code)]
 
