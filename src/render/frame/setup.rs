@@ -336,7 +336,7 @@ impl Tri {
 /// instead where shaded, for triangles of under 24 pixels of box, a
 /// triangle of a pixel or two had them computed again by each group of
 /// eight pixels that shows it, from vertices the shading's loads missed:
-/// at setup, the 1M-triangle sphere at 1080p runs 5 % faster and the
+/// at setup, the 1M-triangle sphere at 1080p runs 3 to 5 % faster and the
 /// 69k-triangle bunny at 512² 4 to 8 % (1 thread, least frames).
 #[derive(Clone, Copy, Debug)]
 #[repr(C, align(32))]
